@@ -65,6 +65,7 @@ class Frame:
     scan: LaserScan | None = field(default=None, repr=False)
     ground_truth: Mapping[str, Any] | None = field(default=None, repr=False)
     index: int = -1
+    odom_pose: Transform | None = None  # odom <- base_link (wheel odometry) where the source has it
 
     @cached_property
     def rgb(self) -> np.ndarray:

@@ -1,0 +1,292 @@
+"""A sequential ROS1 bag (v2.0) reader that knows where it is in the file.
+
+rosbags' reader needs an intact index and reports damage without a position; this one walks the
+records from the start (chunks are where the data is anyway), so it can name the byte offset of a
+damaged chunk, read unindexed bags, and, when salvaging, skip a bad chunk and go on.
+"""
+
+from __future__ import annotations
+
+import bz2
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+from typing import BinaryIO, Iterator
+
+from rosbags.typesys.msg import normalize_msgtype
+
+from ..errors import IngestError
+
+MAGIC = b"#ROSBAG V2.0\n"
+OP_MSG, OP_BAG_HEADER, OP_INDEX, OP_CHUNK, OP_CONN, OP_CHUNK_INFO = 0x02, 0x03, 0x04, 0x05, 0x07, 0x06
+_U32 = struct.Struct("<I")
+
+
+def _fields(buf: bytes | memoryview) -> dict[str, bytes]:
+    out: dict[str, bytes] = {}
+    i, n = 0, len(buf)
+    while i < n:
+        if i + 4 > n:
+            raise ValueError("record header field length runs past the header")
+        (ln,) = _U32.unpack_from(buf, i)
+        i += 4
+        if ln > n - i:
+            raise ValueError("record header field runs past the header")
+        item = bytes(buf[i : i + ln])
+        i += ln
+        name, sep, value = item.partition(b"=")
+        if not sep:
+            raise ValueError("record header field without '='")
+        out[name.decode("ascii", "replace")] = value
+    return out
+
+
+@dataclass
+class Ros1Connection:
+    cid: int
+    topic: str
+    msgtype: str
+    msgdef: str
+    md5sum: str
+    count: int = 0
+
+
+@dataclass
+class Damage:
+    """Where reading stopped or what it skipped."""
+
+    offset: int
+    what: str
+    lost_bytes: int = 0
+
+
+class Ros1Bag:
+    """One ROS1 bag. ``scan()`` finds connections (from the index or, salvaging, from the data);
+    ``messages(cids)`` yields ``(cid, log_time_ns, raw_bytes)`` in file order."""
+
+    def __init__(self, path: Path, *, salvage: bool = False) -> None:
+        self.path = Path(path)
+        self.salvage = salvage
+        self.size = self.path.stat().st_size
+        self.damage: list[Damage] = []
+        with open(self.path, "rb") as f:
+            magic = f.read(len(MAGIC))
+            if magic != MAGIC:
+                if len(magic) < len(MAGIC) and MAGIC.startswith(magic):
+                    raise IngestError(f"{self.path}: truncated at byte {self.size}: not even the bag header is complete")
+                raise IngestError(f"{self.path}: not a ROS1 bag v2.0 (starts with {magic[:13]!r})")
+            self.data_start = f.tell()
+            op, hdr, data_len, _ = self._read_record_header(f, self.data_start)
+            if op != OP_BAG_HEADER:
+                raise IngestError(f"{self.path}: byte {self.data_start}: expected the bag header record, found op {op:#x}")
+            self.index_pos = int.from_bytes(hdr.get("index_pos", b"\0" * 8), "little")
+            self.chunk_count = _U32.unpack(hdr.get("chunk_count", b"\0\0\0\0"))[0]
+            self.records_start = f.tell() + data_len
+
+    # -- low-level record access ---------------------------------------------------------------
+    def _read_record_header(self, f: BinaryIO, offset: int):
+        """(op, header fields, data length, header length) of the record at ``offset``; raises on damage."""
+        raw = f.read(4)
+        if len(raw) < 4:
+            raise EOFError(offset)
+        (hlen,) = _U32.unpack(raw)
+        if hlen > self.size - offset:
+            raise EOFError(offset)
+        hbuf = f.read(hlen)
+        if len(hbuf) < hlen:
+            raise EOFError(offset)
+        try:
+            hdr = _fields(hbuf)
+        except ValueError as e:
+            raise _Corrupt(offset, str(e)) from None
+        raw = f.read(4)
+        if len(raw) < 4:
+            raise EOFError(offset)
+        (dlen,) = _U32.unpack(raw)
+        op_b = hdr.get("op")
+        if not op_b or len(op_b) != 1:
+            raise _Corrupt(offset, "record without an op field")
+        if offset + 8 + hlen + dlen > self.size:
+            raise EOFError(offset)
+        return op_b[0], hdr, dlen, hlen
+
+    def _records(self, f: BinaryIO, start: int, stop: int) -> Iterator[tuple[int, int, dict, int]]:
+        """Yield (offset, op, header, data_len) with the file positioned at the record's data."""
+        pos = start
+        while pos < stop:
+            f.seek(pos)
+            op, hdr, dlen, hlen = self._read_record_header(f, pos)
+            yield pos, op, hdr, dlen
+            pos = pos + 8 + hlen + dlen
+
+    def _chunk_payload(self, f: BinaryIO, offset: int, hdr: dict, dlen: int) -> bytes:
+        comp = hdr.get("compression", b"none").decode("ascii", "replace")
+        data = f.read(dlen)
+        try:
+            if comp == "none":
+                return data
+            if comp == "lz4":
+                import lz4.frame
+
+                return lz4.frame.decompress(data)
+            if comp == "bz2":
+                return bz2.decompress(data)
+        except Exception as e:  # noqa: BLE001 - decompressor errors have no common base
+            raise _Corrupt(offset, f"{comp} chunk cannot be decompressed: {e}") from None
+        raise _Corrupt(offset, f"chunk with unknown compression {comp!r}")
+
+    @staticmethod
+    def _inner(payload: bytes) -> Iterator[tuple[int, dict, memoryview]]:
+        mv = memoryview(payload)
+        i, n = 0, len(payload)
+        while i < n:
+            if i + 4 > n:
+                raise ValueError("chunk ends inside a record")
+            (hlen,) = _U32.unpack_from(mv, i)
+            if i + 8 + hlen > n:
+                raise ValueError("chunk ends inside a record header")
+            hdr = _fields(mv[i + 4 : i + 4 + hlen])
+            (dlen,) = _U32.unpack_from(mv, i + 4 + hlen)
+            d0 = i + 8 + hlen
+            if d0 + dlen > n:
+                raise ValueError("chunk ends inside a record's data")
+            yield hdr["op"][0], hdr, mv[d0 : d0 + dlen]
+            i = d0 + dlen
+
+    @staticmethod
+    def _conn(hdr: dict, data: bytes | memoryview) -> Ros1Connection:
+        cid = _U32.unpack(hdr["conn"])[0]
+        ch = _fields(data)
+        topic = hdr.get("topic", ch.get("topic", b"")).decode("utf-8", "replace")
+        typ = ch.get("type", b"").decode("utf-8", "replace")
+        return Ros1Connection(
+            cid,
+            topic,
+            normalize_msgtype(typ) if typ else "",
+            ch.get("message_definition", b"").decode("utf-8", "replace"),
+            ch.get("md5sum", b"").decode("ascii", "replace"),
+        )
+
+    # -- public ---------------------------------------------------------------------------------
+    def scan(self) -> dict[int, Ros1Connection]:
+        """Connections with message counts: from the index when intact, else (salvaging) from the data."""
+        with open(self.path, "rb") as f:
+            if self.index_pos and self.index_pos <= self.size:
+                try:
+                    return self._scan_index(f)
+                except (EOFError, _Corrupt):
+                    pass
+            if not self.salvage:
+                where = self._first_damage(f)
+                if self.index_pos == 0:
+                    raise IngestError(
+                        f"{self.path}: the bag is not indexed (index_pos is 0: the recorder did not close it); "
+                        f"run `rosbag reindex {self.path.name}`, or pass --salvage to read it sequentially"
+                    )
+                raise IngestError(
+                    f"{self.path}: truncated or corrupt: the index should start at byte {self.index_pos} but "
+                    f"the file has {self.size} bytes; the records are readable up to byte {where}; "
+                    f"pass --salvage to keep what is readable"
+                )
+            return self._scan_data(f)
+
+    def _first_damage(self, f: BinaryIO) -> int:
+        pos = self.records_start
+        try:
+            for pos, _op, _hdr, _dlen in self._records(f, self.records_start, self.size):
+                pass
+            return self.size
+        except (EOFError, _Corrupt):
+            return pos
+
+    def _scan_index(self, f: BinaryIO) -> dict[int, Ros1Connection]:
+        conns: dict[int, Ros1Connection] = {}
+        for off, op, hdr, dlen in self._records(f, self.index_pos, self.size):
+            if op == OP_CONN:
+                c = self._conn(hdr, f.read(dlen))
+                conns[c.cid] = c
+            elif op == OP_CHUNK_INFO:
+                data = f.read(dlen)
+                for i in range(0, len(data) - 7, 8):
+                    cid, cnt = struct.unpack_from("<II", data, i)
+                    if cid in conns:
+                        conns[cid].count += cnt
+                    else:  # chunk infos may precede a connection in odd writers
+                        conns.setdefault(cid, Ros1Connection(cid, "", "", "", "", 0)).count += cnt
+        missing = [c for c in conns.values() if not c.topic]
+        if missing:
+            raise _Corrupt(self.index_pos, "index references unknown connections")
+        return conns
+
+    def _scan_data(self, f: BinaryIO) -> dict[int, Ros1Connection]:
+        conns: dict[int, Ros1Connection] = {}
+        for _cid, _t, _raw, conn in self._iter(f, None, conns_out=conns, record_damage=False):
+            pass
+        return conns
+
+    def messages(self, cids: set[int] | None) -> Iterator[tuple[int, int, memoryview]]:
+        with open(self.path, "rb") as f:
+            for cid, t, raw, _ in self._iter(f, cids, conns_out={}, record_damage=True):
+                yield cid, t, raw
+
+    def _iter(self, f: BinaryIO, cids: set[int] | None, *, conns_out: dict, record_damage: bool):
+        stop = self.index_pos if (self.index_pos and self.index_pos <= self.size) else self.size
+        pos = self.records_start
+        while pos < stop:
+            f.seek(pos)
+            try:
+                op, hdr, dlen, hlen = self._read_record_header(f, pos)
+            except EOFError:
+                self._damaged(pos, f"truncated: the record at byte {pos} is incomplete (file ends at byte {self.size})",
+                              self.size - pos, record_damage)
+                return
+            except _Corrupt as e:
+                self._damaged(pos, f"corrupt record at byte {pos}: {e.msg}", stop - pos, record_damage)
+                return
+            nxt = pos + 8 + hlen + dlen
+            if op == OP_CHUNK:
+                try:
+                    payload = self._chunk_payload(f, pos, hdr, dlen)
+                    records = list(self._inner(payload))
+                except _Corrupt as e:
+                    self._damaged(pos, f"chunk at byte {pos}: {e.msg}", dlen, record_damage)
+                    pos = nxt
+                    continue
+                except (ValueError, KeyError) as e:
+                    self._damaged(pos, f"chunk at byte {pos} is corrupt inside: {e}", dlen, record_damage)
+                    pos = nxt
+                    continue
+                for iop, ihdr, data in records:
+                    if iop == OP_CONN:
+                        c = self._conn(ihdr, data)
+                        conns_out.setdefault(c.cid, c)
+                    elif iop == OP_MSG:
+                        cid = _U32.unpack(ihdr["conn"])[0]
+                        if cid in conns_out:
+                            conns_out[cid].count += 1
+                        if cids is None or cid in cids:
+                            sec, nsec = struct.unpack("<II", ihdr["time"])
+                            yield cid, sec * 1_000_000_000 + nsec, data, None
+            elif op == OP_CONN:
+                c = self._conn(hdr, f.read(dlen))
+                conns_out.setdefault(c.cid, c)
+            elif op == OP_MSG:  # uncompressed, unchunked bags
+                cid = _U32.unpack(hdr["conn"])[0]
+                if cid in conns_out:
+                    conns_out[cid].count += 1
+                if cids is None or cid in cids:
+                    sec, nsec = struct.unpack("<II", hdr["time"])
+                    yield cid, sec * 1_000_000_000 + nsec, memoryview(f.read(dlen)), None
+            pos = nxt
+
+    def _damaged(self, offset: int, what: str, lost: int, record: bool) -> None:
+        if not self.salvage:
+            raise IngestError(f"{self.path}: {what}; pass --salvage to keep what is readable")
+        if record:
+            self.damage.append(Damage(offset, what, max(0, lost)))
+
+
+class _Corrupt(Exception):
+    def __init__(self, offset: int, msg: str) -> None:
+        super().__init__(offset, msg)
+        self.offset, self.msg = offset, msg
