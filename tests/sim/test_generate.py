@@ -1,0 +1,50 @@
+import math
+
+import pytest
+
+from toolkit.errors import WorldSpecError
+from toolkit.sim.camera import camera_pose_from_base, default_intrinsics
+from toolkit.sim.cli import world_yaml
+from toolkit.sim.generate import APPROACH, generate_world
+from toolkit.sim.grid import Grid
+from toolkit.sim.render import Renderer
+from toolkit.sim.world import parse_world_text
+
+
+@pytest.mark.parametrize("seed, template, n", [(0, "indoor", 24), (11, "indoor", 24), (2, "outdoor", 9)])
+def test_generated_worlds_are_solvable(seed, template, n):
+    w = generate_world(seed, template)
+    assert len(w.objects) == n and w.environment == template
+    rels = set(w.relations())
+    assert ("ball_1", "inside", "box_ball") in rels
+    assert not any(t == "box_near" and s == "ball_1" for s, _, t in rels)
+    # the ball's box is out of view from the start; the nearer box is in view
+    vis = Renderer(w, default_intrinsics(160, 120), noise=False).render(camera_pose_from_base(w.robot_start.transform())).visible_pixels
+    assert "box_ball" not in vis and "ball_1" not in vis and vis.get("box_near", 0) > 0
+    # the default route is drivable and ends beside the ball's box
+    grid = Grid(w)
+    pts = [(w.robot_start.x, w.robot_start.y)] + list(w.route)
+    assert all(grid.line_free(a, b) for a, b in zip(pts, pts[1:]))
+    box = w.object("box_ball").position
+    assert math.dist(pts[-1], box[:2]) == pytest.approx(APPROACH, abs=0.02)
+    assert [t.target for t in w.tasks] == ["ball_1", "crackers_1"]
+
+
+def test_same_seed_same_world_and_yaml_round_trip():
+    a, b, c = generate_world(5), generate_world(5), generate_world(6)
+    assert a.to_dict() == b.to_dict() and a.to_dict() != c.to_dict()
+    again = parse_world_text(world_yaml(a), "gen.yaml")
+    assert again.objects == a.objects and again.route == a.route
+
+
+def test_unknown_template():
+    with pytest.raises(WorldSpecError, match="templates are indoor, outdoor"):
+        generate_world(1, "lunar")
+
+
+def test_generated_route_records_without_collision(tmp_path):
+    from toolkit.sim.record import record_run
+
+    w = generate_world(1, "indoor")
+    s = record_run(w, tmp_path / "g.mcap", fmt="mcap", width=32, height=24, camera_hz=2.0, lidar_hz=2.0, quiet=True)
+    assert s.route_completed and not s.collided
