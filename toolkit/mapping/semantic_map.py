@@ -1,0 +1,463 @@
+"""The semantic map: a Rao-Blackwellized particle filter over compact semantic graphs.
+
+Each particle samples data associations and language hypotheses; conditioned on them, its metric layer
+(GTSAM iSAM2: Pose2 robot poses, Point2 landmarks, bearing-range detection factors) is solved exactly.
+See docs/mapping.md for the model, the priors and the design choices.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Callable, Iterable, Sequence
+
+import numpy as np
+from scipy.special import gammaincinv
+
+from ..classes import BY_NAME, CLASS_NAMES, CONTAINERS, SUPPORTS
+from ..messages import Annotation, Frame, Observation3D, WorldHypothesis, WorldObject, WorldRelation
+from ..transforms import Transform
+from . import hypotheses as hyp
+from .config import MapConfig
+from .geometry import apply_points, compose, inverse, pose2_of, rotate_covs
+from .keyframes import KeyframeStore
+from .metric import FrameObservations, MetricLayer
+from .particle import Particle, slot_points
+from .visibility import ExploredGrid, View
+
+_LOG2PI = math.log(2 * math.pi)
+
+
+def logsumexp(a: np.ndarray) -> float:
+    m = float(np.max(a))
+    if m == -math.inf:
+        return m
+    return m + math.log(float(np.sum(np.exp(a - m))))
+
+
+def sample_index(rng: np.random.Generator, probs: np.ndarray) -> int:
+    """One draw from a discrete distribution (rng.choice is ~20x slower for small arrays)."""
+    c = np.cumsum(probs)
+    return min(int(np.searchsorted(c, rng.random() * c[-1], side="right")), len(probs) - 1)
+
+
+def suppress_duplicates(obs: list[Observation3D], fraction: float) -> list[Observation3D]:
+    """3D non-maximum suppression: one object split into two boxes by a detector is one observation.
+
+    ``obs`` sorted by score; an observation is dropped when a kept one of the same class has its centre
+    within ``fraction`` of the larger footprint (at least 10 cm) in xy.
+    """
+    kept: list[Observation3D] = []
+    for o in obs:
+        dup = False
+        for k in kept:
+            if k.class_name != o.class_name:
+                continue
+            size = max(float(np.max(k.extent[:2])), float(np.max(o.extent[:2])), BY_NAME[o.class_name].size[0])
+            if np.hypot(*(np.asarray(k.centroid[:2]) - np.asarray(o.centroid[:2]))) < max(0.1, fraction * size):
+                dup = True
+                break
+        if not dup:
+            kept.append(o)
+    return kept
+
+
+class SemanticMap:
+    """A distribution over world models; see ``docs/mapping.md``.
+
+    ``predict`` takes odometry (odom <- base_link), ``observe`` a frame with its 3D observations and
+    the classes the current detectors can see, ``annotate`` language annotations. ``hypotheses``
+    returns one ``WorldHypothesis`` per particle (weights sum to 1).
+    """
+
+    def __init__(self, config: MapConfig | None = None, rng: np.random.Generator | None = None) -> None:
+        self.config = cfg = config or MapConfig()
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        layer = MetricLayer(cfg)
+        self.particles: list[Particle] = [Particle(layer) for _ in range(cfg.particles)]
+        self.grid = ExploredGrid(cfg)
+        self.keyframes = KeyframeStore(cfg.keyframe_stride, cfg.keyframe_capacity)
+        self.annotations: list[Annotation] = []
+        self.warnings: list[str] = []
+        self.mapped: set[str] = set()  # every class mapped so far
+        self._odom: Transform | None = None
+        self._odom_stamp = -1
+        self._believed_offset: np.ndarray | None = None  # map <- odom as the frames believe it
+        self._last_odom: Transform | None = None
+        self._gate = float(2.0 * gammaincinv(1.5, cfg.gate_probability))  # chi-square(3) quantile
+        self.frames = 0
+        self.resamples = 0
+        self.last_stats: dict[str, float] = {}
+
+    # -- inputs --------------------------------------------------------------------------------
+    def predict(self, odom_pose: Transform, stamp_ns: int) -> None:
+        """Odometry (odom <- base_link). Pose nodes are added lazily, at frames that observe something:
+        poses with only odometry factors would be marginalized out anyway."""
+        self._odom = odom_pose
+        self._odom_stamp = int(stamp_ns)
+
+    def annotate(self, annotations: Iterable[Annotation]) -> None:
+        """Add language annotations; particles that do not satisfy one sample a hypothesis for it."""
+        for a in annotations:
+            why = hyp.check_annotation(a)
+            if why:
+                self.warnings.append(why)
+                continue
+            if all(str(a) != str(b) for b in self.annotations):
+                self.annotations.append(a)
+        self._ensure_annotations()
+
+    def clear_annotations(self) -> None:
+        """Forget language hypotheses (a new task); seen objects stay."""
+        self.annotations = []
+        for p in self.particles:
+            p.predicted = []
+
+    def observe(self, frame: Frame, observations: Sequence[Observation3D], mapped_classes: Iterable[str]) -> None:
+        """Update every particle from one frame: association, weights, negative evidence, resampling."""
+        mapped = {c for c in mapped_classes if c in BY_NAME}
+        self.mapped |= mapped
+        odom = self._odom if self._odom is not None else frame.base_pose
+        self._last_odom = odom
+        self.keyframes.offer(frame, odom, frozenset(mapped))
+        view = View(frame, self.config)
+        self.grid.mark(view)
+        self._update(frame, view, observations, mapped, odom, past=False)
+        self.frames += 1
+        self._ensure_annotations()
+        self._normalize()
+        if self.effective_sample_size() < self.config.resample_threshold * len(self.particles):
+            self._resample()
+
+    def reanalyze(self, detect_and_lift: Callable[[Frame], list[Observation3D]], classes: Iterable[str]) -> float:
+        """Run new detectors over the stored keyframes and update the map; return the seconds it took."""
+        t0 = time.perf_counter()
+        classes = {c for c in classes if c in BY_NAME}
+        for kf in self.keyframes:
+            new = classes - kf.mapped
+            if not new:
+                continue
+            frame = kf.frame()
+            obs = [o for o in detect_and_lift(frame) if o.class_name in new]
+            self._update(frame, View(frame, self.config), obs, new, kf.odom, past=True)
+            self._normalize()
+        self.keyframes.mark_mapped(classes)
+        self.mapped |= classes
+        self._ensure_annotations()
+        self._normalize()
+        if self.effective_sample_size() < self.config.resample_threshold * len(self.particles):
+            self._resample()
+        return time.perf_counter() - t0
+
+    # -- outputs -------------------------------------------------------------------------------
+    def weights(self) -> np.ndarray:
+        lw = np.array([p.log_w for p in self.particles])
+        w = np.exp(lw - lw.max())
+        return w / w.sum()
+
+    def effective_sample_size(self) -> float:
+        w = self.weights()
+        return float(1.0 / np.sum(w * w))
+
+    def robot_pose(self, i: int) -> Transform:
+        p = self.particles[i]
+        odom = self._odom if self._odom is not None else self._last_odom
+        if odom is None:
+            return Transform()
+        est = p.layer.pose_at(pose2_of(odom))
+        if est is None:
+            return odom if self._believed_offset is None else Transform.from_xy_yaw(*compose(self._believed_offset, pose2_of(odom)))
+        return Transform.from_xy_yaw(*est)
+
+    def hypotheses(self) -> list[WorldHypothesis]:
+        """One world per particle, in particle order, weights normalized."""
+        w = self.weights()
+        out = []
+        for i, p in enumerate(self.particles):
+            seen, seen_rels = self._seen_world(p.layer)
+            objs = list(seen)
+            for q in p.predicted:
+                objs.append(WorldObject(q.id, q.class_name, tuple(float(v) for v in q.mean), q.size, 0.0, True, 1.0))
+            rels = list(seen_rels)
+            for q in p.predicted:
+                if q.parent is not None:
+                    ref = f"obj{q.parent[1]}" if q.parent[0] == "L" else q.parent[1]
+                    rels.append(WorldRelation(q.id, q.relation or "near", ref))
+            out.append(WorldHypothesis(tuple(objs), tuple(rels), float(w[i]), self.robot_pose(i), i))
+        return out
+
+    @staticmethod
+    def _seen_world(lay: MetricLayer) -> tuple[tuple[WorldObject, ...], tuple[WorldRelation, ...]]:
+        """The seen objects and their relations of one layer (cached: particles share layers)."""
+        cache = getattr(lay, "_world_cache", None)
+        if cache is not None and cache[0] == lay.version:
+            return cache[1], cache[2]
+        classes = lay.classes()
+        objs = []
+        for j in range(lay.size):
+            a = lay.alpha[j]
+            objs.append(WorldObject(f"obj{j}", CLASS_NAMES[classes[j]], tuple(float(v) for v in lay.mean[j]),
+                                    tuple(float(v) for v in lay.sizes()[j]), 0.0, False, float(a[classes[j]] / a.sum())))
+        rels = tuple(WorldRelation(f"obj{a}", r, f"obj{b}") for a, r, b in hyp.seen_relations(lay))
+        lay._world_cache = (lay.version, tuple(objs), rels)
+        return lay._world_cache[1], rels
+
+    def best(self) -> WorldHypothesis:
+        hs = self.hypotheses()
+        return max(hs, key=lambda h: h.weight)
+
+    # -- the update ----------------------------------------------------------------------------
+    def _update(self, frame: Frame, view: View, observations, mapped: set[str], odom: Transform, *, past: bool) -> None:
+        cfg = self.config
+        t0 = time.perf_counter()
+        obs = [o for o in observations if o.class_name in mapped and np.all(np.isfinite(o.centroid))
+               and np.all(np.isfinite(o.covariance))]
+        obs.sort(key=lambda o: -o.score)  # confident detections claim objects first
+        obs = suppress_duplicates(obs, cfg.duplicate_fraction)
+        believed = pose2_of(frame.base_pose)
+        odom2 = pose2_of(odom)
+        if not past:
+            self._believed_offset = compose(believed, inverse(odom2))
+        fo = FrameObservations(frame.stamp_ns, believed, odom2, obs, past=past, sigma_floor=cfg.obs_sigma_floor,
+                               size_fraction=cfg.obs_sigma_size_fraction)
+        mapped_idx = np.array(sorted(CLASS_NAMES.index(c) for c in mapped), dtype=int)
+
+        if not cfg.share_layers:  # the baseline: one iSAM2 per particle, updated for every particle
+            owned: set[int] = set()
+            for p in self.particles:
+                if id(p.layer) in owned:
+                    p.layer = p.layer.copy()
+                owned.add(id(p.layer))
+        layers: dict[int, MetricLayer] = {}
+        for p in self.particles:
+            layers.setdefault(id(p.layer), p.layer)
+        pre = {lid: self._layer_likelihoods(lay, fo) for lid, lay in layers.items()}
+
+        # 1. per particle: sample associations, multiply the weight by the normalizer
+        sigs = []
+        for p in self.particles:
+            sigs.append(self._associate(p, fo, pre[id(p.layer)]))
+        t_assoc = time.perf_counter()
+
+        # 2. per distinct (layer, association) group: one iSAM2 update, copying shared layers on write
+        groups: dict[tuple, list[int]] = {}
+        for i, p in enumerate(self.particles):
+            groups.setdefault((id(p.layer), sigs[i][0]), []).append(i)
+        by_layer: dict[int, list[tuple]] = {}
+        for key in groups:
+            by_layer.setdefault(key[0], []).append(key)
+        updates = 0
+        for lid, keys in by_layer.items():
+            lay = layers[lid]
+            keys.sort(key=lambda k: (len(k[1]) != 0, -len(groups[k])))  # an unchanged group keeps it
+            targets = {keys[0]: lay}
+            for k in keys[1:]:
+                targets[k] = lay.copy()
+            for k in keys:
+                tl = targets[k]
+                idx = tl.apply(fo, k[1])
+                updates += bool(k[1])
+                self._seen_negative_evidence(tl, fo, view, k[1], mapped_idx, groups[k], pre[lid])
+                for i in groups[k]:
+                    p = self.particles[i]
+                    p.layer = tl
+                    self._confirm_hypotheses(p, k[1], idx, sigs[i][1])
+        t_metric = time.perf_counter()
+
+        # 3. per particle: negative evidence on its hypotheses of mapped classes
+        self._hypothesis_negative_evidence(fo, view, mapped_idx, [s[1] for s in sigs])
+        for p in self.particles:
+            p.follow_parents(cfg.slot_sigma_xy)
+        t1 = time.perf_counter()
+        self.last_stats = {
+            "observations": len(obs), "layers": len({id(p.layer) for p in self.particles}), "isam_updates": updates,
+            "associate_s": t_assoc - t0, "metric_s": t_metric - t_assoc, "negative_s": t1 - t_metric, "total_s": t1 - t0,
+        }
+
+    def _layer_likelihoods(self, lay: MetricLayer, fo: FrameObservations) -> dict:
+        """What all holders of one layer share: the particle-frame observations and landmark likelihoods."""
+        cfg = self.config
+        pose = lay.past_pose(fo.stamp_ns, fo.odom) if fo.past else lay.pose_at(fo.odom)
+        corr = np.zeros(3) if pose is None else compose(pose, inverse(fo.believed))  # particle map <- believed map
+        zp = apply_points(corr, fo.z_map)
+        rp = rotate_covs(corr[2], fo.r_map) if fo.k else fo.r_map
+        drift = lay.drift_since_node(fo.odom) if not fo.past else 0.0
+        rp = rp + np.diag([(cfg.pose_sigma_per_m * drift) ** 2] * 2 + [0.0])
+        m = lay.size
+        loglik = np.full((fo.k, m), -np.inf)
+        if fo.k and m:
+            d = zp[:, None, :] - lay.mean[None, :, :]
+            s = rp[:, None] + lay.cov[None, :]
+            sinv = np.linalg.inv(s)
+            maha = np.einsum("kmi,kmij,kmj->km", d, sinv, d)
+            _, logdet = np.linalg.slogdet(s)
+            ll = -0.5 * (maha + logdet + 3 * _LOG2PI)
+            cls_term = lay.alpha[:, fo.cls].T / lay.alpha.sum(axis=1)[None, :]
+            ok = (maha <= self._gate) & (cls_term >= cfg.class_gate)  # chi-square gate and class gate
+            loglik = np.where(ok, ll + np.log(np.maximum(cls_term, 1e-300)), -np.inf)
+        return {"corr": corr, "zp": zp, "rp": rp, "loglik": loglik}
+
+    def _associate(self, p: Particle, fo: FrameObservations, pre: dict) -> tuple[tuple, dict]:
+        cfg = self.config
+        if not fo.k:
+            return (), {}
+        zp, rp, loglik = pre["zp"], pre["rp"], pre["loglik"]
+        preds = p.predicted
+        np_ = len(preds)
+        if np_:
+            pm = np.array([q.mean for q in preds])
+            pc = np.array([q.cov for q in preds])
+            pcls = np.array([q.cls for q in preds])
+            d = zp[:, None, :] - pm[None]
+            s = rp[:, None] + pc[None]
+            maha = np.einsum("kmi,kmij,kmj->km", d, np.linalg.inv(s), d)
+            _, logdet = np.linalg.slogdet(s)
+            hl = -0.5 * (maha + logdet + 3 * _LOG2PI)
+            hl = np.where((maha <= self._gate) & (pcls[None, :] == fo.cls[:, None]), hl, -np.inf)
+        else:
+            hl = np.zeros((fo.k, 0))
+        used_l = np.zeros(loglik.shape[1], dtype=bool)
+        used_h = np.zeros(np_, dtype=bool)
+        entries = []
+        confirmed: dict[int, str] = {}  # entry position -> predicted id
+        log_new = math.log(cfg.new_object_rate * cfg.new_object_density)
+        log_w = 0.0
+        for k in range(fo.k):
+            ll = np.where(used_l, -np.inf, loglik[k])
+            lh = np.where(used_h, -np.inf, hl[k])
+            log_clutter = math.log(cfg.clutter_rate * cfg.new_object_density * max(1.0 - fo.score[k], 1e-3))
+            terms = np.concatenate([ll, lh, [log_new, log_clutter]])
+            eta = logsumexp(terms)
+            log_w += eta
+            probs = np.exp(terms - eta)
+            c = sample_index(self.rng, probs)
+            nl = len(ll)
+            if c < nl:
+                used_l[c] = True
+                entries.append((k, "L", c))
+            elif c < nl + np_:
+                h = c - nl
+                used_h[h] = True
+                q = preds[h]
+                confirmed[len(entries)] = q.id
+                entries.append((k, "H", tuple(np.round(q.mean, 9)), tuple(np.round(q.cov.ravel(), 12))))
+            elif c == nl + np_:
+                entries.append((k, "N"))
+            # else clutter: no entry
+        p.log_w += log_w
+        return tuple(entries), {"confirmed": confirmed, "used_h": {preds[h].id for h in np.nonzero(used_h)[0]}}
+
+    def _confirm_hypotheses(self, p: Particle, entries: tuple, idx: list[int], info: dict) -> None:
+        """A hypothesis that got a detection becomes a seen landmark; its dependants now hang off it."""
+        for pos, pid in info.get("confirmed", {}).items():
+            j = idx[pos]
+            for q in p.predicted:
+                if q.parent == ("P", pid):
+                    q.parent = ("L", j)
+            p.predicted = [q for q in p.predicted if q.id != pid]
+
+    def _expected_log_miss(self, vis: np.ndarray) -> np.ndarray:
+        return np.log1p(-self.config.p_detect * vis)
+
+    def _seen_negative_evidence(self, lay: MetricLayer, fo, view: View, entries, mapped_idx, members, pre) -> None:
+        if not lay.size or not len(mapped_idx):
+            return
+        corr_inv = inverse(pre["corr"])
+        pts = apply_points(corr_inv, lay.mean)  # into the frame's believed map, where the camera pose lives
+        sizes = lay.sizes()
+        half = np.clip(np.min(sizes[:, :2], axis=1) / 2, 0.03, 0.5)
+        classes = lay.classes()
+        hit = np.zeros(lay.size, dtype=bool)
+        for e in entries:
+            if e[1] == "L":
+                hit[e[2]] = True
+        # seen objects of mapped classes that should have been detected and were not
+        cand = np.isin(classes, mapped_idx) & ~hit
+        cand[len(cand) - sum(1 for e in entries if e[1] != "L"):] = False  # landmarks born this frame
+        if cand.any():
+            lm = float(np.sum(self._expected_log_miss(view.visibility(pts[cand], half[cand]))))
+            for i in members:
+                self.particles[i].log_w += lm
+        # slots (inside a container, on a support): would an object there have been seen?
+        slot_ok = np.array([CLASS_NAMES[c] in CONTAINERS or CLASS_NAMES[c] in SUPPORTS for c in classes])
+        if slot_ok.any():
+            sp = pts[slot_ok].copy()
+            ext = sizes[slot_ok]
+            inside = np.array([CLASS_NAMES[c] in CONTAINERS for c in classes[slot_ok]])
+            sp[:, 2] = np.where(inside, sp[:, 2] - ext[:, 2] / 2 + 0.08, sp[:, 2] + ext[:, 2] / 2 + 0.06)
+            grid = slot_points(sp, ext[:, :2])
+            vis = view.visibility(grid.reshape(-1, 3), 0.06).reshape(len(sp), -1).mean(axis=1)
+            miss = self._expected_log_miss(vis)
+            rows = np.nonzero(slot_ok)[0]
+            lay.slot_logmiss[np.ix_(rows, mapped_idx)] += miss[:, None]
+
+    def _hypothesis_negative_evidence(self, fo, view: View, mapped_idx, infos: list[dict]) -> None:
+        """Hypotheses of mapped classes that should have been seen and were not: one visibility call
+        for every particle's hypotheses together."""
+        mapped = set(mapped_idx.tolist())
+        owners, preds, pts = [], [], []
+        corr_of: dict[int, np.ndarray] = {}
+        for i, p in enumerate(self.particles):
+            used = infos[i].get("used_h", ())
+            mine = [q for q in p.predicted if q.cls in mapped and q.id not in used]
+            if not mine:
+                continue
+            lid = id(p.layer)
+            if lid not in corr_of:
+                pose = p.layer.past_pose(fo.stamp_ns, fo.odom) if fo.past else p.layer.pose_at(fo.odom)
+                corr_of[lid] = np.zeros(3) if pose is None else inverse(compose(pose, inverse(fo.believed)))
+            pts.append(apply_points(corr_of[lid], np.array([q.mean for q in mine])))
+            preds += mine
+            owners += [i] * len(mine)
+        if not preds:
+            return
+        pts = np.concatenate(pts)
+        half = np.array([max(min(q.size[:2]), 0.05) / 2 for q in preds])
+        spreads = np.array([q.spread if q.spread is not None else (0.0, 0.0) for q in preds], dtype=float)
+        grid = slot_points(pts, spreads)  # a hypothesis inside a box may be anywhere on its floor
+        vis = view.visibility(grid.reshape(-1, 3), np.repeat(half, grid.shape[1])).reshape(len(preds), -1).mean(axis=1)
+        miss = self._expected_log_miss(vis)
+        thr = math.log(self.config.refute_threshold)
+        refuted = []
+        for i, q, m in zip(owners, preds, miss):
+            if m < 0:
+                self.particles[i].log_w += float(m)
+                q.logmiss += float(m)
+                if q.logmiss < thr:
+                    refuted.append((i, q.id))
+        for i, pid in refuted:
+            p = self.particles[i]
+            if p.find(pid) is not None:
+                p.remove(pid)  # refuted here: the annotation will be re-sampled elsewhere
+
+    def _ensure_annotations(self) -> None:
+        if not self.annotations:
+            return
+        for i, p in enumerate(self.particles):
+            hyp.prune(p, self.annotations)
+            yaw = self.robot_pose(i).yaw
+            if hyp.ensure(p, self.annotations, self.grid, self.config, self.rng, yaw):
+                p.follow_parents(self.config.slot_sigma_xy)
+
+    def _normalize(self) -> None:
+        lw = np.array([p.log_w for p in self.particles])
+        lw = lw - logsumexp(lw)
+        for p, v in zip(self.particles, lw):
+            p.log_w = float(v)
+
+    def _resample(self) -> None:
+        """Systematic resampling; copies share their metric layer until they diverge."""
+        n = len(self.particles)
+        w = self.weights()
+        pos = (self.rng.random() + np.arange(n)) / n
+        idx = np.minimum(np.searchsorted(np.cumsum(w), pos), n - 1)
+        taken: set[int] = set()
+        new = []
+        for i in idx:
+            src = self.particles[int(i)]
+            new.append(src if int(i) not in taken else src.copy())
+            taken.add(int(i))
+        for p in new:
+            p.log_w = -math.log(n)
+        self.particles = new
+        self.resamples += 1

@@ -1,0 +1,121 @@
+"""Which map points a frame should have seen: frustum, range, apparent size and depth occlusion.
+
+Used for negative evidence (a hypothesized object that should have been seen and was not) and for the
+explored-space grid behind the prior over unexplored free space.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..messages import Frame
+from .config import MapConfig
+
+
+class View:
+    """The camera of one frame: map -> optical transform, intrinsics, depth image, sensing range."""
+
+    def __init__(self, frame: Frame, cfg: MapConfig) -> None:
+        m = frame.camera_pose.inverse().matrix()
+        self.rot, self.trans = m[:3, :3], m[:3, 3]
+        self.cam_pos = np.asarray(frame.camera_pose.translation, dtype=float)
+        k = frame.intrinsics
+        self.fx, self.fy, self.cx, self.cy, self.w, self.h = k.fx, k.fy, k.cx, k.cy, k.width, k.height
+        depth = frame.depth
+        self.depth = None if depth is None else np.asarray(depth, dtype=np.float32)
+        if self.depth is not None and self.depth.shape[:2] != (self.h, self.w):
+            self.depth = None  # depth not aligned to these intrinsics: no occlusion reasoning
+        self.cfg = cfg
+
+    def visibility(self, pts: np.ndarray, half: np.ndarray | float, *, min_pixels: float | None = None) -> np.ndarray:
+        """For (N, 3) map points with radius ``half``: in [0, 1], how surely the camera saw each one.
+
+        Zero outside the frustum or range, when too small on the image, or occluded (the depth image
+        is closer than the point's front by more than the tolerance); falls off over the last fifth
+        of the sensing range, where detectors miss small objects.
+        """
+        pts = np.asarray(pts, dtype=float).reshape(-1, 3)
+        n = len(pts)
+        out = np.zeros(n)
+        if n == 0:
+            return out
+        half = np.broadcast_to(np.asarray(half, dtype=float), (n,))
+        cfg = self.cfg
+        pc = pts @ self.rot.T + self.trans
+        z = pc[:, 2]
+        ok = z > 0.1
+        zs = np.where(ok, z, 1.0)
+        u = self.fx * pc[:, 0] / zs + self.cx
+        v = self.fy * pc[:, 1] / zs + self.cy
+        mg = cfg.image_margin
+        ok &= (u >= mg) & (u < self.w - mg) & (v >= mg) & (v < self.h - mg)
+        rng = np.linalg.norm(pts - self.cam_pos, axis=1)
+        r = cfg.sensing_range
+        ok &= rng <= r
+        mp = cfg.min_pixels if min_pixels is None else min_pixels
+        if mp > 0:
+            ok &= self.fx * 2.0 * half / zs >= mp
+        idx = np.nonzero(ok)[0]
+        if len(idx) and self.depth is not None:
+            ui = np.clip(u[idx].astype(int), 1, self.w - 2)
+            vi = np.clip(v[idx].astype(int), 1, self.h - 2)
+            # the median of a 3x3 patch: one noisy or missing pixel does not decide occlusion
+            patch = np.stack([self.depth[vi + dv, ui + du] for dv in (-1, 0, 1) for du in (-1, 0, 1)], axis=1)
+            patch = np.where(patch > 0, patch, np.inf)  # no return: nothing in front
+            d = np.median(patch, axis=1)
+            occluded = d < z[idx] - half[idx] - cfg.occlusion_tolerance
+            idx = idx[~occluded]
+        out[idx] = np.clip((r - rng[idx]) / (0.2 * r), 0.0, 1.0)
+        return out
+
+
+class ExploredGrid:
+    """A boolean grid over the world bounds: cells the camera has seen (in range, not occluded)."""
+
+    def __init__(self, cfg: MapConfig) -> None:
+        self.cfg = cfg
+        xmin, ymin, xmax, ymax = cfg.bounds
+        res = cfg.grid_resolution
+        self.nx = max(1, int(np.ceil((xmax - xmin) / res)))
+        self.ny = max(1, int(np.ceil((ymax - ymin) / res)))
+        xs = xmin + (np.arange(self.nx) + 0.5) * res
+        ys = ymin + (np.arange(self.ny) + 0.5) * res
+        gx, gy = np.meshgrid(xs, ys, indexing="ij")
+        self.centres = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, cfg.probe_height)])
+        self.observed = np.zeros(gx.size, dtype=bool)
+
+    def copy(self) -> "ExploredGrid":
+        g = ExploredGrid.__new__(ExploredGrid)
+        g.__dict__.update(self.__dict__)
+        g.observed = self.observed.copy()
+        return g
+
+    def mark(self, view: View) -> int:
+        """Mark the cells this view saw; return how many were new."""
+        near = np.nonzero(np.linalg.norm(self.centres[:, :2] - view.cam_pos[:2], axis=1) <= self.cfg.sensing_range)[0]
+        if not len(near):
+            return 0
+        seen = near[view.visibility(self.centres[near], 0.0, min_pixels=0.0) > 0]
+        new = int(np.count_nonzero(~self.observed[seen]))
+        self.observed[seen] = True
+        return new
+
+    def unexplored_fraction(self) -> float:
+        return float(1.0 - self.observed.mean())
+
+    def sample_unexplored(self, rng: np.random.Generator, avoid: np.ndarray | None = None, clearance: float = 0.4) -> np.ndarray:
+        """A point (x, y) drawn uniformly over unexplored cells, away from ``avoid`` (N, 2) centres.
+
+        The documented prior for new hypothesized objects; when everything is explored it falls back
+        to the whole bounds (language insists the object exists, so it is somewhere).
+        """
+        cand = np.nonzero(~self.observed)[0]
+        if not len(cand):
+            cand = np.arange(len(self.observed))
+        res = self.cfg.grid_resolution
+        for _ in range(8):
+            c = self.centres[cand[rng.integers(len(cand))], :2]
+            p = c + rng.uniform(-res / 2, res / 2, size=2)
+            if avoid is None or not len(avoid) or np.min(np.linalg.norm(avoid - p, axis=1)) >= clearance:
+                return p
+        return p
