@@ -10,6 +10,12 @@ from contextlib import contextmanager
 from pathlib import Path
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 @contextmanager
 def atomic_path(path: str | os.PathLike, *, is_dir: bool = False):
     """Yield a temporary sibling path; on success rename it over ``path``; on failure remove it.
@@ -25,6 +31,7 @@ def atomic_path(path: str | os.PathLike, *, is_dir: bool = False):
         fd, name = tempfile.mkstemp(prefix=f".{path.name}.tmp-", dir=path.parent)
         os.close(fd)
         tmp = Path(name)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; the result should look like a normal file
     try:
         yield tmp
         if is_dir:

@@ -1,0 +1,94 @@
+from dataclasses import replace
+
+from toolkit.messages import Annotation, WorldHypothesis, WorldObject, WorldRelation
+from toolkit.transforms import Transform
+
+
+def test_paper_commands(grounder, kitchen):
+    g = grounder.ground("retrieve the ball inside the box")
+    assert g.detectors == ("ball", "box")
+    assert set(g.annotations) == {Annotation("exists", "ball"), Annotation("exists", "box"), Annotation("relation", "ball", "inside", "box")}
+    assert g.parse.startswith("(S (VP (VB retrieve) (NP (NP")
+    bs = grounder.behaviors(g, kitchen)
+    assert (bs[0].type, bs[0].target) == ("retrieve", "ball_1")  # the ball in the far box, not the loose ball_2
+    assert bs[0].goal is None and 0.0 <= bs[-1].probability <= bs[0].probability <= 1.0
+    g = grounder.ground("pick up the crackers box inside the box")
+    assert g.detectors == ("box", "crackers_box")
+    assert Annotation("relation", "crackers_box", "inside", "box") in g.annotations
+    assert (grounder.behaviors(g, kitchen)[0].type, grounder.behaviors(g, kitchen)[0].target) == ("pickup", "crackers_box_1")
+    g = grounder.ground("go to the crackers box")
+    assert g.detectors == ("crackers_box",) and g.annotations == (Annotation("exists", "crackers_box"),)
+    b = grounder.behaviors(g, kitchen)[0]
+    assert (b.type, b.target, b.target_class) == ("navigate", "crackers_box_2", "crackers_box")
+
+
+def _world(objs, rels=()):
+    return WorldHypothesis(tuple(objs), tuple(WorldRelation(*r) for r in rels), 1.0, Transform())
+
+
+def test_prefers_ball_inside_a_box_then_a_hypothesized_one(grounder):
+    g = grounder.ground("retrieve the ball inside the box")
+    loose = WorldObject("ball_loose", "ball", (1.5, 0.3, 0.06), (0.12, 0.12, 0.12))
+    near_box = WorldObject("box_near", "box", (2.0, -1.0, 0.175), (0.5, 0.4, 0.35))
+    far_box = WorldObject("box_far", "box", (6.0, 2.0, 0.175), (0.5, 0.4, 0.35))
+    inner = WorldObject("ball_in", "ball", (6.0, 2.0, 0.08), (0.12, 0.12, 0.12))
+    seen = _world([loose, near_box, far_box, inner], [("ball_in", "inside", "box_far")])
+    b = grounder.behaviors(g, seen)[0]
+    assert (b.type, b.target, b.target_is_predicted) == ("retrieve", "ball_in", False)
+    # nothing seen inside a box; the map hypothesizes a ball inside an (unseen) box
+    hyp_box = replace(far_box, id="box_h", is_predicted=True)
+    hyp_ball = replace(inner, id="ball_h", is_predicted=True)
+    w = _world([loose, near_box, hyp_box, hyp_ball], [("ball_h", "inside", "box_h")])
+    b = grounder.behaviors(g, w)[0]
+    assert (b.target, b.target_is_predicted) == ("ball_h", True)
+    # with no ball in any box at all, the loose ball is still the best guess, with a lower probability
+    w = _world([loose, near_box])
+    bs = grounder.behaviors(g, w)
+    assert bs[0].target == "ball_loose"
+    assert bs[0].probability < grounder.behaviors(grounder.ground("retrieve the ball inside the box"), seen)[0].probability
+
+
+def test_tree_input_and_distribution(grounder, kitchen):
+    tree = "(S (VP (VB go) (PP (TO to) (NP (DT the) (NN box)))))"
+    g = grounder.ground(tree=tree)
+    assert g.parse == tree and g.detectors == ("box",)
+    bs = grounder.behaviors(g, kitchen)
+    assert bs[0].type == "navigate" and bs[0].target == "box_1"  # the nearest box
+    ps = [b.probability for b in bs]
+    assert ps == sorted(ps, reverse=True) and sum(ps) <= 1.0 + 1e-9
+
+
+def test_unknown_words_answer_with_lower_probability(grounder, kitchen):
+    known = grounder.ground("fetch the ball near the table")
+    g = grounder.ground("fetch the ball near the gizmo")
+    assert any("gizmo" in w for w in g.warnings)
+    assert "ball" in g.detectors
+    assert g.detector_probability < known.detector_probability
+    bs = grounder.behaviors(g, kitchen)
+    assert bs and bs[0].target.startswith("ball")
+
+
+def test_unparseable_text_never_raises(grounder, kitchen):
+    g = grounder.ground("box the ball table go")
+    assert any("flat" in w for w in g.warnings)
+    assert g.parse.startswith("(S (VP")
+    grounder.behaviors(g, kitchen)  # answers something (or nothing), without an exception
+    assert grounder.behaviors(g, WorldHypothesis(())) == []
+
+
+def test_bundled_world_tasks(grounder):
+    import pytest
+
+    from toolkit.sim.world import bundled_worlds, load_world
+
+    names = bundled_worlds()
+    if not names:
+        pytest.skip("no bundled simulator worlds yet")
+    checked = 0
+    for n in names:
+        w = load_world(n)
+        for t in w.tasks:
+            b = grounder.behaviors(grounder.ground(t.text), w.to_hypothesis())[0]
+            assert (b.type, b.target) == (t.behavior, t.target), (n, t.text)
+            checked += 1
+    assert checked

@@ -1,0 +1,132 @@
+"""The language front end the pipeline calls: text or tree in, detectors, annotations and a behavior
+distribution per world hypothesis out (contracts.md: ``Grounder.load``, ``.ground``, ``.behaviors``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..classes import BEHAVIOR_TYPES, CLASS_NAMES, RELATIONS
+from ..messages import Annotation, Behavior, WorldHypothesis
+from .dcg import LogLinearModel, set_log_prob
+from .models import DEFAULT_DIR, load_model
+from .parser import Parser, read_tree_or_text
+from .spaces import WorldContext
+from .tree import Phrase
+
+MIN_BEHAVIOR_PROB = 1e-4  # behaviors below this (after normalizing) are left out of the distribution
+
+
+@dataclass(frozen=True)
+class Grounding:
+    text: str
+    parse: str
+    detectors: tuple[str, ...]
+    detector_probability: float
+    annotations: tuple[Annotation, ...]
+    warnings: tuple[str, ...] = ()
+    confidence: float = 1.0  # fraction of the words the models know; scales reported probabilities
+    annotation_probability: float = 1.0
+    tree: Phrase | None = field(default=None, repr=False, compare=False)
+    _uvec: dict = field(default_factory=dict, repr=False, compare=False)  # behavior model phi.W per phrase
+
+
+class Grounder:
+    def __init__(self, perception: LogLinearModel, annotation: LogLinearModel, behavior: LogLinearModel, parser: Parser | None, meta: dict | None = None) -> None:
+        self.perception = perception
+        self.annotation = annotation
+        self.behavior = behavior
+        self.parser = parser
+        self.meta = meta or {}
+
+    @classmethod
+    def load(cls, model_dir: str | Path | None = None) -> "Grounder":
+        d = Path(model_dir) if model_dir else DEFAULT_DIR
+        models = {}
+        meta = {}
+        for name in ("perception", "annotation", "behavior"):
+            models[name], meta[name] = load_model(name, d)
+        parser = Parser.load(d / "parser.json") if (d / "parser.json").is_file() else None
+        return cls(models["perception"], models["annotation"], models["behavior"], parser, meta)
+
+    def ground(self, text: str | None = None, tree: str | None = None) -> Grounding:
+        pr = read_tree_or_text(text, tree, self.parser)
+        t = pr.tree
+        warnings = list(pr.warnings)
+        words = t.leaves()
+        vocab = self.perception.pindex
+        unknown = sorted({w.text for w in words if f"w={w.text}" not in vocab} - set(pr.unknown))
+        if unknown:
+            warnings.append(f"word(s) the models never saw: {', '.join(repr(u) for u in unknown)}")
+        known = sum(f"w={w.text}" in vocab for w in words) / max(1, len(words))
+        conf = known if not pr.fallback else 0.5 * known
+
+        per = self.perception.infer(t, None)["0"][0]
+        detectors = tuple(c for c in CLASS_NAMES if (c,) in per.grounding)
+        det_p = float(np.exp(set_log_prob(per.probs, np.array([c in per.grounding for c in per.candidates])))) * conf
+        ann = self.annotation.infer(t, None)["0"][0]
+        anns = []
+        for s in sorted(ann.grounding):
+            if s[0] == "exists":
+                anns.append(Annotation("exists", s[1]))
+            elif s[0] in RELATIONS:
+                anns.append(Annotation("relation", s[1], s[0], s[2]))
+        ann_p = float(np.exp(set_log_prob(ann.probs, np.array([c in ann.grounding for c in ann.candidates])))) * conf
+        if not detectors:
+            warnings.append("no object class recognized in the instruction: no detectors selected")
+        uvec = {path: self.behavior.phrase_vector(p) for path, p in t.walk()}
+        return Grounding(
+            pr.tree.text() if text is None else " ".join(text.split()), t.bracketed(), detectors, det_p,
+            tuple(anns), tuple(warnings), conf, ann_p, t, uvec,
+        )
+
+    def behaviors(self, grounding: Grounding, world: WorldHypothesis) -> list[Behavior]:
+        """A distribution over behaviors in one world, best first (goal left to the planner)."""
+        if grounding.tree is None or not world.objects:
+            return []
+        wc = WorldContext(world)
+        res = self.behavior.infer(grounding.tree, wc, uvec=grounding._uvec)
+        n = wc.n
+        nb = len(BEHAVIOR_TYPES) * n
+        probs = res["0"][0].probs[-nb:]
+        scale = grounding.confidence
+        if probs.max(initial=0.0) < 0.5:
+            # nothing in this world fits every word: drop the modifiers that ground to nothing
+            # ("the ball near the gizmo" -> "the ball") and answer that, with half the confidence
+            relaxed = _relax(grounding.tree, "0", res)
+            if relaxed != grounding.tree:
+                probs2 = self.behavior.infer(relaxed, wc)["0"][0].probs[-nb:]
+                if probs2.max(initial=0.0) > probs.max(initial=0.0):
+                    probs, scale = probs2, 0.5 * scale
+        total = float(probs.sum())
+        if total <= 0:
+            return []
+        dist = probs / total
+        order = np.argsort(-dist, kind="stable")
+        out = []
+        objs = world.objects
+        for k in order:
+            p = float(dist[k])
+            if p < MIN_BEHAVIOR_PROB and out:
+                break
+            b, i = divmod(int(k), n)
+            o = objs[i]
+            out.append(Behavior(BEHAVIOR_TYPES[b], o.id, o.class_name, p * scale, None, o.is_predicted))
+        return out
+
+
+def _relax(p: Phrase, path: str, res: dict) -> Phrase:
+    """The tree without NP -> NP PP modifiers whose PP grounded to no object in this world."""
+    kids = list(p.children)
+    if p.label == "NP":
+        for i, c in enumerate(kids):
+            if isinstance(c, Phrase) and c.label == "PP":
+                g = res.get(f"{path}.{i}")
+                if g and not any(s[0] in ("object", "region") for s in g[0].grounding):
+                    first = next((j for j, k in enumerate(kids) if isinstance(k, Phrase) and k.label == "NP"), None)
+                    if first is not None:
+                        return _relax(kids[first], f"{path}.{first}", res)
+    out = [(_relax(c, f"{path}.{i}", res) if isinstance(c, Phrase) else c) for i, c in enumerate(kids)]
+    return Phrase(p.label, tuple(out))
