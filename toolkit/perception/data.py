@@ -1,0 +1,156 @@
+"""Rendered detector data sets, made once from seeds and cached under ``.aptk-cache/perception/``.
+
+A set is ``images.npy`` (N, H, W, 3) uint8, ``labels.npz`` (one row per visible object: image index,
+class index, box x0 y0 x1 y1, visible pixel count, range from the camera, object centre in the map
+frame) and ``meta.json`` (seeds, counts, the data version). Evaluation sets also keep ``depth.npy``
+and the camera poses, for the 3D checks. The data version hashes the generator's parameters, so a
+model records exactly which data it was trained on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic import atomic_path, write_json_atomic
+from ..classes import CLASS_NAMES, class_index
+from ..errors import PerceptionError
+from ..progress import progress_bar
+
+CACHE = Path(__file__).resolve().parents[2] / ".aptk-cache" / "perception"
+GENERATOR_VERSION = 2  # bump when scenes.py or the label rules change
+
+
+@dataclass(frozen=True)
+class DataSpec:
+    name: str
+    scene_seed0: int  # scenes use seeds scene_seed0 .. scene_seed0 + scenes - 1
+    scenes: int
+    views_per_scene: int
+    view_seed: int
+    depth: bool = False
+    width: int = 320
+    height: int = 240
+
+    def version(self) -> str:
+        d = asdict(self) | {"generator": GENERATOR_VERSION}
+        d.pop("name")
+        return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:12]
+
+
+# Training scenes and held-out scenes never share a seed (evaluation seeds start at 1,000,000).
+TRAIN = DataSpec("train", scene_seed0=1, scenes=160, views_per_scene=20, view_seed=11)
+EVAL = DataSpec("eval", scene_seed0=1_000_000, scenes=60, views_per_scene=12, view_seed=1_000_011, depth=True)
+SMOKE = DataSpec("smoke", scene_seed0=500_000, scenes=3, views_per_scene=6, view_seed=500_011)
+SMOKE_EVAL = DataSpec("smoke-eval", scene_seed0=2_000_000, scenes=2, views_per_scene=4, view_seed=2_000_011, depth=True)
+
+
+class RenderedSet:
+    """A cached set: ``images`` (memory-mapped), ``labels`` columns, ``depth`` and poses when kept."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        meta = self.path / "meta.json"
+        if not meta.is_file():
+            raise PerceptionError(f"{self.path} is not a rendered detector set (no meta.json)")
+        self.meta = json.loads(meta.read_text())
+        self.images = np.load(self.path / "images.npy", mmap_mode="r")
+        lab = np.load(self.path / "labels.npz")
+        self.labels = {k: lab[k] for k in lab.files}
+        dp = self.path / "depth.npy"
+        self.depth = np.load(dp, mmap_mode="r") if dp.is_file() else None
+        pp = self.path / "poses.npy"
+        self.poses = np.load(pp) if pp.is_file() else None  # (N, 2, 7): camera, base
+        img = self.labels["image"]
+        order = np.argsort(img, kind="stable")
+        starts = np.searchsorted(img[order], np.arange(len(self.images) + 1))
+        self._rows = [order[starts[i] : starts[i + 1]] for i in range(len(self.images))]
+
+    def __len__(self) -> int:
+        return len(self.images)
+
+    @property
+    def version(self) -> str:
+        return self.meta["version"]
+
+    def rows(self, i: int) -> np.ndarray:
+        """Label rows of image ``i``."""
+        return self._rows[i]
+
+
+def build(spec: DataSpec, root: Path | None = None, *, quiet: bool = False, force: bool = False) -> RenderedSet:
+    """Render ``spec`` into the cache (or reuse it when present with the same version)."""
+    from ..sim.render import Renderer
+    from .scenes import random_scene, random_view
+
+    root = Path(root) if root is not None else CACHE
+    out = root / f"{spec.name}-{spec.version()}"
+    if (out / "meta.json").is_file() and not force:
+        return RenderedSet(out)
+    n = spec.scenes * spec.views_per_scene
+    rng = np.random.default_rng(spec.view_seed)
+    rows: list[tuple] = []
+    with atomic_path(out, is_dir=True) as tmp:
+        images = np.lib.format.open_memmap(tmp / "images.npy", "w+", np.uint8, (n, spec.height, spec.width, 3))
+        depth = (np.lib.format.open_memmap(tmp / "depth.npy", "w+", np.float32, (n, spec.height, spec.width))
+                 if spec.depth else None)
+        poses = np.zeros((n, 2, 7))
+        i = 0
+        from ..sim.camera import default_intrinsics
+
+        k = default_intrinsics(spec.width, spec.height)
+        with progress_bar(f"render {spec.name}", n, quiet=quiet, unit="img") as advance:
+            for s in range(spec.scenes):
+                world = random_scene(spec.scene_seed0 + s)
+                ren = Renderer(world, k, seed=spec.view_seed + s, max_range=8.0)
+                classes = sorted({o.class_name for o in world.objects})
+                for _ in range(spec.views_per_scene):
+                    # Class-balanced aim: a class present in the scene, then one of its objects.
+                    cls = classes[int(rng.integers(len(classes)))]
+                    cands = [j for j, o in enumerate(world.objects) if o.class_name == cls]
+                    view = None
+                    while view is None:
+                        view = random_view(world, rng, cands[int(rng.integers(len(cands)))])
+                        if view is None:
+                            cands2 = list(range(len(world.objects)))
+                            view = random_view(world, rng, cands2[int(rng.integers(len(cands2)))])
+                    res = ren.render(view.camera_pose, lighting=view.lighting)
+                    images[i] = res.rgb
+                    if depth is not None:
+                        depth[i] = res.depth
+                    poses[i, 0] = view.camera_pose.as_pose7()
+                    poses[i, 1] = view.base_pose.as_pose7()
+                    cam = np.asarray(view.camera_pose.translation)
+                    for oid, box in res.boxes.items():
+                        o = world.by_id[oid]
+                        rng_m = float(np.linalg.norm(np.asarray(o.position) - cam))
+                        rows.append((i, class_index(o.class_name), *box, res.visible_pixels[oid], rng_m, *o.position,
+                                     1 if o.parent_relation == "inside" else 0))
+                    i += 1
+                    advance(1)
+        images.flush()
+        del images
+        if depth is not None:
+            depth.flush()
+            del depth
+        np.save(tmp / "poses.npy", poses)
+        arr = np.array(rows, dtype=np.float64).reshape(-1, 12)
+        np.savez(tmp / "labels.npz", image=arr[:, 0].astype(np.int32), cls=arr[:, 1].astype(np.int32),
+                 box=arr[:, 2:6].astype(np.float32), pixels=arr[:, 6].astype(np.int32),
+                 range=arr[:, 7].astype(np.float32), center=arr[:, 8:11], inside=arr[:, 11].astype(np.int8))
+        write_json_atomic(tmp / "meta.json", {
+            "format": "aptk-detector-data/1", "name": spec.name, "version": spec.version(), "spec": asdict(spec),
+            "generator": GENERATOR_VERSION, "images": n, "objects": len(rows), "classes": list(CLASS_NAMES),
+        })
+    return RenderedSet(out)
+
+
+def clear(root: Path | None = None) -> None:
+    root = Path(root) if root is not None else CACHE
+    if root.is_dir():
+        shutil.rmtree(root)

@@ -1,0 +1,259 @@
+"""Evaluation on held-out rendered frames: per-class AP50 and recall, 3D centroid error, contained objects.
+
+AP follows PASCAL VOC (all-point interpolated precision-recall area) at IoU 0.5. Objects with fewer
+than 16x16 = 256 visible pixels are "ignored": they need not be found, and a detection on one is
+neither a true nor a false positive. Each class is scored with the detector the bank would select
+for it alone (its per-class detector), and the general detector is scored on its own classes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..classes import CLASS_NAMES
+from ..messages import Detection, Frame
+from ..transforms import Transform
+
+MIN_EVAL_PIXELS = 16 * 16
+EVAL_THRESHOLD = 0.05  # detections kept for the precision-recall curve
+
+
+def iou(a, b) -> float:
+    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = ix * iy
+    ua = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
+    return inter / ua if ua > 0 else 0.0
+
+
+def voc_ap(recall: np.ndarray, precision: np.ndarray) -> float:
+    r = np.concatenate([[0.0], recall, [1.0]])
+    p = np.concatenate([[0.0], precision, [0.0]])
+    for i in range(len(p) - 2, -1, -1):
+        p[i] = max(p[i], p[i + 1])
+    idx = np.flatnonzero(r[1:] != r[:-1])
+    return float(np.sum((r[idx + 1] - r[idx]) * p[idx + 1]))
+
+
+@dataclass
+class ClassScore:
+    ap50: float
+    recall: float
+    count: int  # ground-truth objects counted (>= 256 visible pixels)
+    detections: int
+
+    def to_json(self) -> dict:
+        return {"ap50": round(self.ap50, 4), "recall": round(self.recall, 4), "count": self.count,
+                "detections": self.detections}
+
+
+def score_class(dets_per_image: list[list[tuple[float, tuple]]], gts_per_image: list[list[tuple[tuple, bool]]],
+                iou_threshold: float = 0.5, recall_threshold: float = 0.3) -> ClassScore:
+    """``dets_per_image``: [(score, box)]; ``gts_per_image``: [(box, counted)] (counted False = ignore).
+    Recall is measured at detections scoring at least ``recall_threshold`` (the bank's operating point)."""
+    records = []  # (score, tp)
+    n_gt = 0
+    n_det = 0
+    found_at_op = 0
+    for dets, gts in zip(dets_per_image, gts_per_image):
+        n_gt += sum(1 for _, c in gts if c)
+        used = [False] * len(gts)
+        for score, box in sorted(dets, key=lambda d: -d[0]):
+            best, bj = 0.0, -1
+            for j, (g, counted) in enumerate(gts):
+                if used[j] and counted:
+                    continue
+                v = iou(box, g)
+                if v > best:
+                    best, bj = v, j
+            if bj >= 0 and best >= iou_threshold:
+                if not gts[bj][1]:
+                    continue  # a detection of an ignored object: neither true nor false positive
+                used[bj] = True
+                records.append((score, 1))
+                if score >= recall_threshold:
+                    found_at_op += 1
+            else:
+                records.append((score, 0))
+            n_det += 1
+    if n_gt == 0:
+        return ClassScore(float("nan"), float("nan"), 0, n_det)
+    records.sort(key=lambda r: -r[0])
+    tp = np.cumsum([r[1] for r in records]) if records else np.zeros(0)
+    fp = np.cumsum([1 - r[1] for r in records]) if records else np.zeros(0)
+    rec = tp / n_gt
+    prec = tp / np.maximum(tp + fp, 1e-9)
+    return ClassScore(voc_ap(rec, prec) if len(records) else 0.0, found_at_op / n_gt, n_gt, n_det)
+
+
+def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool = False) -> dict:
+    """Per-class AP50 / recall / count on a rendered set for each tiny detector of the bank."""
+    from ..progress import progress_bar
+    from .detector import TinyDetector
+
+    lab = data.labels
+    names = detectors or [d.name for d in bank.detectors if isinstance(d, TinyDetector)]
+    out: dict = {}
+    with progress_bar("evaluate", len(names) * len(data), quiet=quiet, unit="img") as advance:
+        for name in names:
+            det = bank.get(name)
+            per_class_dets: dict[str, list] = {c: [] for c in det.classes}
+            per_class_gts: dict[str, list] = {c: [] for c in det.classes}
+            for i in range(len(data)):
+                raw = det.raw(np.asarray(data.images[i]), threshold=EVAL_THRESHOLD)
+                rows = data.rows(i)
+                for ci, c in enumerate(det.classes):
+                    per_class_dets[c].append([(s, b) for k, s, b in raw if k == ci])
+                    k = CLASS_NAMES.index(c)
+                    per_class_gts[c].append([(tuple(lab["box"][r]), bool(lab["pixels"][r] >= MIN_EVAL_PIXELS))
+                                             for r in rows if lab["cls"][r] == k])
+                advance(1)
+            out[name] = {c: score_class(per_class_dets[c], per_class_gts[c], recall_threshold=det.threshold)
+                         for c in det.classes}
+    return out
+
+
+def inside_recall(bank, data, min_pixels: int = MIN_EVAL_PIXELS) -> dict:
+    """Recall (at the operating threshold) of objects inside a container, where at least ``min_pixels``
+    of them are visible (the camera sees into the box)."""
+    lab = data.labels
+    found = total = 0
+    per_class: dict[str, list[int]] = {}
+    for i in range(len(data)):
+        rows = [r for r in data.rows(i) if lab["inside"][r] and lab["pixels"][r] >= min_pixels]
+        if not rows:
+            continue
+        cache: dict[str, list[Detection]] = {}
+        for r in rows:
+            c = CLASS_NAMES[int(lab["cls"][r])]
+            if c not in bank.by_name:
+                continue
+            if c not in cache:
+                cache[c] = bank.get(c).detect(np.asarray(data.images[i]))
+            ok = any(iou(d.box, tuple(lab["box"][r])) >= 0.5 for d in cache[c])
+            found += ok
+            total += 1
+            per_class.setdefault(c, [0, 0])
+            per_class[c][0] += ok
+            per_class[c][1] += 1
+    return {"recall": found / total if total else float("nan"), "count": total,
+            "per_class": {c: {"found": f, "count": n} for c, (f, n) in sorted(per_class.items())}}
+
+
+def frame_of(data, i: int) -> Frame:
+    from ..sim.camera import default_intrinsics
+
+    h, w = data.images.shape[1:3]
+    cam = Transform.from_pose7(data.poses[i, 0])
+    base = Transform.from_pose7(data.poses[i, 1])
+    return Frame(0, default_intrinsics(w, h), cam, base, np.asarray(data.images[i]), np.asarray(data.depth[i]), index=i)
+
+
+def evaluate_3d(data, lifter, *, min_pixels: int = 256, limit: int | None = None) -> dict:
+    """Centroid error of lifted ground-truth boxes (the 3D step alone, given the true 2D box), by range.
+
+    Using the ground-truth boxes separates the 3D step's error from the detector's; the pipeline's
+    end-to-end error is this plus the detector's box error (``evaluate_3d_detected``).
+    """
+    lab = data.labels
+    errs: list[tuple[float, float, str]] = []
+    n = len(data) if limit is None else min(limit, len(data))
+    for i in range(n):
+        frame = frame_of(data, i)
+        rows = [r for r in data.rows(i) if lab["pixels"][r] >= min_pixels]
+        dets = [Detection(CLASS_NAMES[int(lab["cls"][r])], tuple(float(v) for v in lab["box"][r]), 1.0, "truth")
+                for r in rows]
+        obs = lifter.lift(frame, dets)
+        by_det = {id(o.detection): o for o in obs}
+        for r, d in zip(rows, dets):
+            o = by_det.get(id(d))
+            if o is None:
+                continue
+            errs.append((float(lab["range"][r]), float(np.linalg.norm(o.centroid - lab["center"][r])), d.class_name))
+    return summarize_errors(errs)
+
+
+def evaluate_3d_detected(bank, data, lifter, *, min_pixels: int = 256, limit: int | None = None) -> dict:
+    """End to end: each class's detector on the image, matched to the truth at IoU 0.5, then lifted."""
+    lab = data.labels
+    errs: list[tuple[float, float, str]] = []
+    n = len(data) if limit is None else min(limit, len(data))
+    for i in range(n):
+        frame = frame_of(data, i)
+        rows = [r for r in data.rows(i) if lab["pixels"][r] >= min_pixels]
+        classes = sorted({CLASS_NAMES[int(lab["cls"][r])] for r in rows} & set(bank.names))
+        dets = bank.detect(frame.rgb, classes)
+        obs = lifter.lift(frame, dets)
+        for r in rows:
+            c = CLASS_NAMES[int(lab["cls"][r])]
+            g = tuple(lab["box"][r])
+            best = max((o for o in obs if o.class_name == c and o.detection is not None),
+                       key=lambda o: iou(o.detection.box, g), default=None)
+            if best is None or iou(best.detection.box, g) < 0.5:
+                continue
+            errs.append((float(lab["range"][r]), float(np.linalg.norm(best.centroid - lab["center"][r])), c))
+    return summarize_errors(errs)
+
+
+def summarize_errors(errs: list[tuple[float, float, str]]) -> dict:
+    e = np.array([x[1] for x in errs]) if errs else np.zeros(0)
+    r = np.array([x[0] for x in errs]) if errs else np.zeros(0)
+    out = {}
+    for label, lim in (("within_3m", 3.0), ("within_4_5m", 4.5)):
+        m = r <= lim
+        out[label] = {"median_m": float(np.median(e[m])) if m.any() else float("nan"),
+                      "p90_m": float(np.percentile(e[m], 90)) if m.any() else float("nan"), "count": int(m.sum())}
+    per_class: dict[str, list[float]] = {}
+    for rr, ee, c in errs:
+        if rr <= 4.5:
+            per_class.setdefault(c, []).append(ee)
+    out["per_class_median_m"] = {c: round(float(np.median(v)), 4) for c, v in sorted(per_class.items())}
+    return out
+
+
+def evaluate_route(bank, world_name: str = "indoor-controlled", step_m: float = 0.3, min_pixels: int = MIN_EVAL_PIXELS) -> dict:
+    """On a bundled world's route (the benchmark's frames): per-class recall of objects with at least
+    ``min_pixels`` visible, false positives per frame (at the operating thresholds, whole bank), and
+    whether each object inside a container is found in the frames that see into it."""
+    from ..sim.world import load_world
+    from ..sim.camera import camera_in_base, default_intrinsics
+    from ..sim.render import Renderer
+    import math
+
+    world = load_world(world_name)
+    ren = Renderer(world, default_intrinsics(), seed=0)
+    pts = [(world.robot_start.x, world.robot_start.y)] + list(world.route)
+    found: dict[str, list[int]] = {}
+    inside: dict[str, list[int]] = {}
+    fps = frames = 0
+    for (x0, y0), (x1, y1) in zip(pts[:-1], pts[1:]):
+        d = math.hypot(x1 - x0, y1 - y0)
+        yaw = math.atan2(y1 - y0, x1 - x0)
+        for i in range(max(1, int(d / step_m))):
+            t = i * step_m / d
+            base = Transform.from_xy_yaw(x0 + t * (x1 - x0), y0 + t * (y1 - y0), yaw)
+            res = ren.render(base @ camera_in_base())
+            dets = bank.detect(res.rgb, bank.names)
+            frames += 1
+            for oid, box in res.boxes.items():
+                o = world.by_id[oid]
+                hit = any(dd.class_name == o.class_name and iou(dd.box, box) >= 0.5 for dd in dets)
+                if res.visible_pixels[oid] >= min_pixels:
+                    found.setdefault(o.class_name, [0, 0])
+                    found[o.class_name][0] += hit
+                    found[o.class_name][1] += 1
+                    if o.parent_relation == "inside":
+                        inside.setdefault(oid, [0, 0])
+                        inside[oid][0] += hit
+                        inside[oid][1] += 1
+            for dd in dets:
+                if not any(world.by_id[oid].class_name == dd.class_name and iou(dd.box, box) >= 0.3
+                           for oid, box in res.boxes.items()):
+                    fps += 1
+    tot = [sum(v[0] for v in found.values()), sum(v[1] for v in found.values())]
+    return {"world": world_name, "frames": frames, "recall": tot[0] / tot[1] if tot[1] else float("nan"),
+            "count": tot[1], "false_positives_per_frame": fps / max(1, frames),
+            "per_class": {c: {"found": f, "count": n} for c, (f, n) in sorted(found.items())},
+            "inside": {oid: {"found": f, "frames_seen_into": n} for oid, (f, n) in sorted(inside.items())}}
