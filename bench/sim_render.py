@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
             s = record_run(world, Path(td) / f"{key}.bag", fmt="ros1", compressed=compressed, quiet=True,
                            duration_s=8.0 if args.quick else None)
             cpu = time.process_time() - c0
-            results[key] = {"cpu_ms_per_frame": 1000 * cpu / s.frames, "frames": s.frames, "simulated_s": s.duration_s, "wall_s": s.wall_s,
+            results[key] = {"cpu_ms_per_frame": 1000 * cpu / s.frames, "frames_per_cpu_s": s.frames / cpu, "frames": s.frames, "simulated_s": s.duration_s, "wall_s": s.wall_s,
                             "frames_per_s": s.frames / s.wall_s, "ms_per_frame": 1000 * s.wall_s / s.frames,
                             "realtime_factor": s.duration_s / s.wall_s, "bytes": s.bytes}
         # 4. a long run back and forth across the room, RSS sampled throughout
@@ -127,7 +127,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{raw['frames_per_s'] / TARGET_FPS:.2f}x the 30 frames/s target, {raw['realtime_factor']:.1f}x real time; "
           f"{raw['cpu_ms_per_frame']:.1f} ms of CPU time per frame)")
     print(f"  render + record (JPEG)   {jpg['ms_per_frame']:6.1f} ms per frame    ({jpg['frames_per_s']:5.1f} frames/s, "
-          f"{jpg['frames_per_s'] / TARGET_FPS:.2f}x target)")
+          f"{jpg['frames_per_s'] / TARGET_FPS:.2f}x target; {jpg['cpu_ms_per_frame']:.1f} ms of CPU time per frame)")
+    print(f"  CPU-bound rate           {1000 / raw['cpu_ms_per_frame']:6.1f} frames per CPU-second (raw), "
+          f"{1000 / jpg['cpu_ms_per_frame']:.1f} (JPEG): the frames/s with one core to itself")
     print(f"  recording overhead       {raw['ms_per_frame'] / render_ms:.2f}x render time (raw), {jpg['ms_per_frame'] / render_ms:.2f}x (JPEG)")
     print(f"  long run {lr['simulated_s']:.0f} s / {lr['frames']} frames / {lr['distance_m']:.0f} m: RSS {lr['rss_start_mb']:.0f} MB after warm-up "
           f"-> {lr['rss_end_mb']:.0f} MB at the end (max {lr['rss_max_mb']:.0f} MB; ratio {lr['rss_end_mb'] / lr['rss_start_mb']:.2f})")

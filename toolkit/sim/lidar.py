@@ -34,17 +34,23 @@ class Lidar:
         self.model = model if model is not None else SceneModel(world)
         a = ANGLE_MIN + INCREMENT * np.arange(BEAMS)
         self._dirs = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], 1)
+        self._cos, self._sin = np.cos(a), np.sin(a)
         self.sensor_pose = laser_in_base()
+        self._rays = np.empty((BEAMS, 6), np.float32)
 
     def scan(self, base_pose: Transform, stamp_ns: int) -> LaserScan:
         """One sweep from the robot at ``base_pose`` (map <- base_link), ranges in the laser frame."""
         pose = base_pose @ self.sensor_pose
         rot = quat_to_matrix(pose.rotation)
-        rays = np.empty((BEAMS, 6), np.float32)
-        rays[:, :3] = pose.translation
-        rays[:, 3:] = self._dirs @ rot.T
-        t = self.model.cast(rays)["t_hit"].astype(np.float32)
+        rays = self._rays  # the cast copies nothing back into it, so one buffer serves every scan
+        for j in range(3):
+            # beam directions lie in the laser's x-y plane: the third column of ``rot`` never contributes;
+            # element-wise rather than a BLAS matmul, whose threads cost more than the product
+            rays[:, j] = pose.translation[j]
+            rays[:, 3 + j] = self._cos * rot[j, 0] + self._sin * rot[j, 1]
+        t = self.model.cast_t(rays)
         if self.noise:
-            t = t + self.rng.standard_normal(BEAMS, dtype=np.float32) * range_sigma(np.where(np.isfinite(t), t, 0.0))
+            noise = self.rng.standard_normal(BEAMS, dtype=np.float32)
+            t = t + noise * range_sigma(np.where(np.isfinite(t), t, 0.0))
         ranges = np.where((t >= RANGE_MIN) & (t <= RANGE_MAX), t, np.float32(np.inf)).astype(np.float32)
         return LaserScan(int(stamp_ns), ANGLE_MIN, INCREMENT, RANGE_MIN, RANGE_MAX, ranges, self.sensor_pose)

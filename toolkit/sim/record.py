@@ -18,6 +18,7 @@ import heapq
 import json
 import math
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -210,6 +211,10 @@ def record_run(world: WorldSpec, out_path: str | Path, *, route: RouteSpec | Non
 
     sink = open_sink(fmt, out_path, compression)
     M = sink.msgs
+    renders = ThreadPoolExecutor(max_workers=1, thread_name_prefix="aptk-render")
+    # placeholders with the images' shapes and dtypes: the messages' fields are set from them, the data later
+    rgb_shape = np.zeros((height, width, 3), np.uint8)
+    depth_shape = np.zeros((height, width), np.uint16)
     try:
         rgb_topic = TOPIC_RGB_COMPRESSED if compressed else TOPIC_RGB
         h_world = sink.add(TOPIC_WORLD, STRING, latched=True)
@@ -234,7 +239,7 @@ def record_run(world: WorldSpec, out_path: str | Path, *, route: RouteSpec | Non
         def flush(before_ns: int | None) -> None:
             while queue and (before_ns is None or queue[0][0] < before_ns):
                 log_ns, _, handle, msg = heapq.heappop(queue)
-                sink.write(handle, log_ns, msg)
+                sink.write(handle, log_ns, msg.resolve() if isinstance(msg, _Pending) else msg)
 
         emit(h_world, start_ns, M.string(json.dumps(world_payload(world), separators=(",", ":"))))
         emit(h_static, start_ns, M.tf([(start_ns, p, c, t) for p, c, t in cam.static_tf_chain()]))
@@ -301,28 +306,36 @@ def record_run(world: WorldSpec, out_path: str | Path, *, route: RouteSpec | Non
                     s = sim.scan()
                     emit(h_scan, t_ns + 2_000_000, M.scan(s, cam.LASER_FRAME, scan_time))
                 else:
-                    res = sim.render()
+                    # The render (and what is derived from its pixels: JPEG, depth in mm, ground truth)
+                    # runs in one worker thread, in frame order, so it uses the renderer's generator
+                    # exactly as a sequential loop would; the main thread meanwhile steps odometry and
+                    # lidar. Messages are built here, in the same order as ever (header seq numbers),
+                    # and get their pixel data when they are written, at most FLUSH_LAG_NS later.
+                    job = renders.submit(_camera_payload, sim, t_ns, sim.true_camera_pose, sim.true_pose, compressed, jpeg_quality)
                     lat = t_ns + 10_000_000 + int(rng_time.integers(0, 3_000_000))
                     if t_ns != last_tf_ns:  # one /tf per stamp: a camera tick may coincide with an odometry tick
                         emit(h_tf, t_ns + 1_000_000, _tf_msg(M, sim, t_ns))
                         last_tf_ns = t_ns
                     emit(h_info, lat, M.camera_info(t_ns, cam.OPTICAL_FRAME, sim.intrinsics))
                     if compressed:
-                        emit(h_rgb, lat, M.compressed(t_ns, cam.OPTICAL_FRAME, encode_jpeg(res.rgb, jpeg_quality), rgb_topic))
+                        rgb_msg = M.compressed(t_ns, cam.OPTICAL_FRAME, b"", rgb_topic)
                     else:
-                        emit(h_rgb, lat, M.image(t_ns, cam.OPTICAL_FRAME, res.rgb, "rgb8", rgb_topic))
-                    depth_mm = np.clip(np.rint(res.depth * 1000.0), 0, 65535).astype(np.uint16)
-                    emit(h_depth, lat + 500_000, M.image(t_ns, cam.OPTICAL_FRAME, depth_mm, "16UC1", TOPIC_DEPTH))
-                    gt = _gt_payload(sim, t_ns, res)
-                    emit(h_gt, lat, M.string(json.dumps(gt, separators=(",", ":"))))
+                        rgb_msg = M.image(t_ns, cam.OPTICAL_FRAME, rgb_shape, "rgb8", rgb_topic)
+                    depth_msg = M.image(t_ns, cam.OPTICAL_FRAME, depth_shape, "16UC1", TOPIC_DEPTH)
+                    gt_msg = M.string("")
+                    emit(h_rgb, lat, _Pending(job, rgb_msg, 0))
+                    emit(h_depth, lat + 500_000, _Pending(job, depth_msg, 1))
+                    emit(h_gt, lat, _Pending(job, gt_msg, 2))
                     frames += 1
                     advance(1)
                 index[kind] += 1
                 pending[kind] = next_stamp(kind)
                 flush(t_ns - FLUSH_LAG_NS)
             flush(None)  # instructions due after the end are not part of this (shorter) run
+        renders.shutdown()
         sink.close()
     except BaseException:
+        renders.shutdown(cancel_futures=True)
         sink.abort()
         raise
     out = Path(out_path)
@@ -340,10 +353,32 @@ def _tf_msg(M, sim: Simulator, t_ns: int):
     return M.tf([(t_ns, "map", "odom", sim.map_to_odom), (t_ns, "odom", cam.BASE_FRAME, sim.odom_pose)])
 
 
-def _gt_payload(sim: Simulator, t_ns: int, res) -> dict:
+class _Pending:
+    """A message whose pixel data is still being rendered: ``resolve`` waits for the frame and fills
+    field ``data`` with part ``part`` of the worker's result (0 RGB, 1 depth, 2 ground-truth JSON)."""
+
+    __slots__ = ("job", "msg", "part")
+
+    def __init__(self, job: Future, msg, part: int) -> None:
+        self.job, self.msg, self.part = job, msg, part
+
+    def resolve(self):
+        self.msg.data = self.job.result()[self.part]
+        return self.msg
+
+
+def _camera_payload(sim: Simulator, t_ns: int, camera_pose, robot_pose, compressed: bool, jpeg_quality: int):
+    """Render one camera frame and derive the three payloads (runs in the render thread)."""
     from .simulator import ground_truth_dict
 
-    return ground_truth_dict(sim.world, t_ns, sim.true_pose, sim.true_camera_pose, res)
+    res = sim.renderer.render(camera_pose, lighting=sim.lighting)
+    if compressed:
+        rgb = np.frombuffer(encode_jpeg(res.rgb, jpeg_quality), np.uint8)
+    else:
+        rgb = res.rgb.reshape(-1)
+    depth_mm = np.clip(np.rint(res.depth * 1000.0), 0, 65535).astype(np.uint16)
+    gt = ground_truth_dict(sim.world, t_ns, robot_pose, camera_pose, res)
+    return rgb, depth_mm.reshape(-1).view(np.uint8), json.dumps(gt, separators=(",", ":"))
 
 
 def world_payload(world: WorldSpec) -> dict:

@@ -23,6 +23,8 @@ from .shapes import (BAND, CHECK, DOTS, GRAIN, HSTRIPE, NOISE, PLAIN, RIBS, RING
 from .world import CONTAINER_WALL, WorldSpec
 
 INVALID = o3d.t.geometry.RaycastingScene.INVALID_ID
+if INVALID != 2**32 - 1:  # render() reads ids as int32 and relies on INVALID being -1 there
+    raise ImportError(f"open3d RaycastingScene.INVALID_ID is {INVALID}, expected 2**32 - 1; toolkit/sim/render.py needs updating")
 LIGHT_DIR = (np.array([0.35, 0.25, 1.0]) / np.linalg.norm([0.35, 0.25, 1.0])).astype(np.float32)
 PATTERN_OFFSET = np.float32(0.0037)
 AMBIENT = 0.42
@@ -137,6 +139,9 @@ class SceneModel:
             add(mesh, i, o.yaw, o.position)
 
         self.scene = scene
+        # the first cast builds the BVH; doing it here means later casts only read the scene, so the
+        # camera (in the recorder's render thread) and the lidar may cast at the same time
+        scene.cast_rays(o3d.core.Tensor(np.zeros((1, 6), np.float32)))
         self.materials = mats.rows
         self.n_geom = len(geom_object)
         self.geom_object = np.array(geom_object + [-1], np.int32)  # last slot: no hit
@@ -149,15 +154,36 @@ class SceneModel:
         self.mat_d = np.array([m.b for m in mats.rows], np.float32) - self.mat_a
         self.mat_kind = np.array([m.pattern for m in mats.rows], np.int32)
         self.mat_scale = np.array([m.scale for m in mats.rows], np.float32)
+        # Per-triangle lookups over the whole scene, with one extra slot (index n_tri) for "no hit".
+        # Ray-cast ids are uint32 with INVALID = 2**32 - 1, i.e. -1 as int32: the geometry tables' last
+        # slot is the no-hit slot already, and tri_start[-1] + (-1) lands on the triangle no-hit slot.
+        n_tri = len(self.tri_mat)
+        self.tri_start = np.array(tri_offsets + [n_tri + 1], np.int32)
+        tri_mat_x = np.r_[self.tri_mat, 0]
+        self.tri_kind = np.r_[self.mat_kind[self.tri_mat], PLAIN].astype(np.int32)
+        self.tri_kind8 = self.tri_kind.astype(np.int8)
+        self.tri_scale = np.r_[self.mat_scale[self.tri_mat], 1.0].astype(np.float32)
+        self.tri_a = np.ascontiguousarray(self.mat_a[tri_mat_x])
+        self.tri_d = np.ascontiguousarray(self.mat_d[tri_mat_x])
+        self.tri_a[n_tri] = 0.0
+        self.tri_d[n_tri] = 0.0
+        self.tri_object = np.r_[np.repeat(self.geom_object[:-1], np.diff(tri_offsets + [n_tri])), -1].astype(np.int32)
 
     def cast(self, rays: np.ndarray) -> dict[str, np.ndarray]:
         """Cast (N, 6) float32 rays (origin, direction) in the map frame; numpy results."""
         ans = self.scene.cast_rays(o3d.core.Tensor.from_numpy(np.ascontiguousarray(rays, np.float32)))
         return {k: v.numpy() for k, v in ans.items()}
 
+    def cast_t(self, rays: np.ndarray) -> np.ndarray:
+        """Hit distances (N,) float32 (inf for no hit) of (N, 6) float32 rays."""
+        return self.scene.cast_rays(o3d.core.Tensor.from_numpy(np.ascontiguousarray(rays, np.float32)))["t_hit"].numpy()
+
 
 class Renderer:
-    """Renders ``world`` through a pinhole camera; build once, call ``render`` per frame."""
+    """Renders ``world`` through a pinhole camera; build once, call ``render`` per frame.
+
+    One thread at a time per Renderer (it keeps scratch buffers and a generator); the scene model may be
+    shared between threads."""
 
     def __init__(self, world: WorldSpec, intrinsics: CameraIntrinsics | None = None, *, seed: int = 0,
                  noise: bool = True, max_range: float | None = None, model: SceneModel | None = None) -> None:
@@ -169,6 +195,8 @@ class Renderer:
         # drawing ~300k normals per frame costs more than the ray casts; slices of one seeded bank
         # at random offsets give independent-looking noise per frame for the price of one integer
         self._bank = self.rng.standard_normal(NOISE_BANK, dtype=np.float32) if noise else None
+        # the same bank times the RGB sigma (the same float32 products a per-frame multiply would give)
+        self._bank_rgb = self._bank * np.float32(RGB_NOISE_SIGMA) if noise else None
         self.background = np.array(BACKGROUND[world.environment], np.float32)
         self.model = model if model is not None else SceneModel(world)
         m = self.model
@@ -185,68 +213,104 @@ class Renderer:
         self._dcy = np.ascontiguousarray(self._dirs_cam[:, 1])
         self._gcx, self._gcy, self._gcz = (np.ascontiguousarray(m.geom_center[:, j]) for j in range(3))
         self._rays = np.empty((k.height * k.width, 6), np.float32)
+        n_px = k.height * k.width
+        # float32 scratch reused every frame (the arrays a RenderResult hands out are always fresh)
+        self._f = [np.empty(n_px, np.float32) for _ in range(6)]
 
-    def _normals(self, n: int) -> np.ndarray:
+    def _normals(self, n: int, bank: np.ndarray | None = None) -> np.ndarray:
         start = int(self.rng.integers(0, NOISE_BANK - n))
-        return self._bank[start : start + n]
+        return (self._bank if bank is None else bank)[start : start + n]
 
     # --- rendering ------------------------------------------------------------------------------
     def render(self, camera_pose: Transform, *, lighting: float = 1.0) -> RenderResult:
         """Render the view of the optical frame at ``camera_pose`` (map <- camera optical)."""
         k = self.intrinsics
         h, w = k.height, k.width
+        m = self.model
+        f = self._f
         rot = quat_to_matrix(camera_pose.rotation)
         origin = np.asarray(camera_pose.translation, float)
-        # element-wise on 1-D columns rather than BLAS: a threaded matmul fights Open3D's threads
+        # Element-wise on 1-D columns rather than BLAS: a threaded matmul of (N, 3) by (3, 3) costs ten
+        # times more CPU here than these few passes (it fights Open3D's threads and other processes).
+        # Filling the (N, 6) ray buffer column by column avoids a slow broadcast into a strided block.
         dx, dy = self._dcx, self._dcy
-        dw = [dx * np.float32(rot[j, 0]) + (dy * np.float32(rot[j, 1]) + np.float32(rot[j, 2])) for j in range(3)]
         rays = self._rays
-        rays[:, :3] = origin
+        dw = []
         for j in range(3):
-            rays[:, 3 + j] = dw[j]
+            d = np.multiply(dy, np.float32(rot[j, 1]), out=f[j])
+            d += np.float32(rot[j, 2])
+            d += dx * np.float32(rot[j, 0])
+            dw.append(d)
+            rays[:, j].fill(origin[j])
+            rays[:, 3 + j] = d
         ans = self.scene.cast_rays(o3d.core.Tensor.from_numpy(rays))
         t = ans["t_hit"].numpy()
-        gid = ans["geometry_ids"].numpy().astype(np.intp)
-        prim = ans["primitive_ids"].numpy().astype(np.intp)
+        # INVALID_ID reads as -1 in int32: the geometry tables' last slot is "no hit", and
+        # tri_start[-1] + (-1) is the triangle tables' no-hit slot; intp once, so every gather is cheap
+        gid = ans["geometry_ids"].numpy().view(np.int32).astype(np.intp)
+        tri = ans["primitive_ids"].numpy().view(np.int32).astype(np.intp)
+        tri += np.take(m.tri_start, gid)
         normals = ans["primitive_normals"].numpy()
 
-        hit = gid != INVALID
-        gid[~hit] = self._n_geom
-        prim[~hit] = 0
-        obj = self._geom_object[gid]
+        miss = np.flatnonzero(gid < 0)
+        obj = np.take(m.tri_object, tri)
 
         # colour, over the whole image at once (misses get t = 0 and the background afterwards)
-        tz = np.where(hit, t, np.float32(0.0))
-        mat = self._tri_mat[self._tri_offset[gid] + prim]
-        # object-local metres (rotations are yaw only); a small offset keeps faces off pattern edges
-        rx = dw[0] * tz + (np.float32(origin[0]) + PATTERN_OFFSET) - self._gcx[gid]
-        ry = dw[1] * tz + (np.float32(origin[1]) + PATTERN_OFFSET) - self._gcy[gid]
-        lz = dw[2] * tz + (np.float32(origin[2]) + PATTERN_OFFSET) - self._gcz[gid]
-        c, s = self._geom_cos[gid], self._geom_sin[gid]
-        lx = c * rx + s * ry
-        ly = c * ry - s * rx
-        kinds = self._mat_kind[mat]
-        scales = self._mat_scale[mat]
-        mix = np.zeros(len(kinds), np.float32)
-        for kind in np.flatnonzero(np.bincount(kinds, minlength=1)):
-            if kind == PLAIN:
-                continue
-            sel = np.flatnonzero(kinds == kind)
-            mix[sel] = _pattern(int(kind), lx[sel], ly[sel], lz[sel], scales[sel])
-        mix = mix[:, None]
-        albedo = np.take(self._mat_a, mat, axis=0)
-        albedo += np.take(self._mat_d, mat, axis=0) * mix
+        tz = t.copy()
+        tz[miss] = 0.0
+        kinds = np.take(m.tri_kind8, tri)
+        per_kind = np.bincount(kinds, minlength=PLAIN + 1)
+        mix = np.zeros(len(tri), np.float32)
+        if per_kind.sum() > per_kind[PLAIN]:
+            # object-local metres (rotations are yaw only); a small offset keeps faces off pattern edges
+            rx = np.multiply(dw[0], tz, out=f[3])
+            rx += np.float32(origin[0]) + PATTERN_OFFSET
+            rx -= np.take(self._gcx, gid)
+            ry = np.multiply(dw[1], tz, out=f[4])
+            ry += np.float32(origin[1]) + PATTERN_OFFSET
+            ry -= np.take(self._gcy, gid)
+            lz = np.multiply(dw[2], tz, out=f[5])
+            lz += np.float32(origin[2]) + PATTERN_OFFSET
+            lz -= np.take(self._gcz, gid)
+            c, s = np.take(self._geom_cos, gid), np.take(self._geom_sin, gid)
+            lx = c * rx
+            lx += s * ry
+            ly = np.multiply(c, ry, out=c)
+            ly -= np.multiply(s, rx, out=s)
+            # pixels grouped by pattern kind with one stable (radix) sort of int8 kinds, rather than
+            # one full-image comparison per kind
+            order = np.argsort(kinds, kind="stable")
+            ends = np.cumsum(per_kind)
+            for kind in np.flatnonzero(per_kind):
+                if kind == PLAIN:
+                    continue
+                sel = order[ends[kind] - per_kind[kind] : ends[kind]]
+                mix[sel] = _pattern(int(kind), lx[sel], ly[sel], lz[sel], np.take(m.tri_scale, np.take(tri, sel)))
+        albedo = np.take(m.tri_d, tri, axis=0)
+        albedo *= mix[:, None]
+        albedo += np.take(m.tri_a, tri, axis=0)
         nx, ny, nz = normals[:, 0], normals[:, 1], normals[:, 2]
-        facing = nx * dw[0] + ny * dw[1] + nz * dw[2]
+        facing = nx * dw[0]
+        facing += ny * dw[1]
+        facing += nz * dw[2]
         # shade the side the camera sees: flip normals that point away from it
-        ndotl = (nx * LIGHT_DIR[0] + ny * LIGHT_DIR[1] + nz * LIGHT_DIR[2]) * -np.sign(facing)
-        shade = AMBIENT + (1 - AMBIENT) * 0.8 * np.clip(ndotl, 0, 1) + 0.2 * np.abs(facing) * self._inv_dir_norm
+        ndotl = normals @ LIGHT_DIR
+        ndotl *= -np.sign(facing)
+        np.clip(ndotl, 0, 1, out=ndotl)
+        ndotl *= (1 - AMBIENT) * 0.8
+        shade = np.abs(facing, out=facing)
+        shade *= self._inv_dir_norm
+        shade *= 0.2
+        shade += ndotl
+        shade += AMBIENT
         gain = np.float32(255.0 * lighting * ((1.0 + self.rng.normal(0.0, 0.02)) if self.noise else 1.0))
-        albedo *= (shade * gain)[:, None]
+        shade *= gain
+        albedo *= shade[:, None]
         col = albedo
-        col[~hit] = self.background * (255.0 * lighting)
+        if len(miss):
+            col[miss] = self.background * (255.0 * lighting)
         if self.noise:
-            col += self._normals(col.size).reshape(col.shape) * np.float32(RGB_NOISE_SIGMA)
+            col += self._normals(col.size, self._bank_rgb).reshape(col.shape)
         np.clip(col, 0, 255, out=col)
         rgb = col.astype(np.uint8).reshape(h, w, 3)
 
@@ -255,8 +319,9 @@ class Renderer:
         if self.noise:
             depth = depth + self._normals(depth.size) * depth_sigma(depth)
             depth[self._normals(depth.size) > DROPOUT_Z] = 0.0
-            depth = np.maximum(depth, 0.0)
-        depth[(depth > self.max_range) | ~hit] = 0.0
+            np.maximum(depth, 0.0, out=depth)
+        depth[depth > self.max_range] = 0.0
+        depth[miss] = 0.0
         depth = depth.reshape(h, w)
 
         ids = obj.reshape(h, w)
@@ -270,12 +335,13 @@ class Renderer:
             return {}, {}
         h, w = ids.shape
         flat = ids.ravel()
-        valid = flat >= 0
-        counts = np.bincount(flat[valid], minlength=n)
-        rows = np.repeat(np.arange(h), w)[valid]
-        cols = np.tile(np.arange(w), h)[valid]
-        per_row = np.bincount(flat[valid] * h + rows, minlength=n * h).reshape(n, h) > 0
-        per_col = np.bincount(flat[valid] * w + cols, minlength=n * w).reshape(n, w) > 0
+        px = np.flatnonzero(flat >= 0)  # objects cover a small part of most views: work on those pixels only
+        o = np.take(flat, px)
+        counts = np.bincount(o, minlength=n)
+        rows = px // w
+        cols = px - rows * w
+        per_row = np.bincount(o * h + rows, minlength=n * h).reshape(n, h) > 0
+        per_col = np.bincount(o * w + cols, minlength=n * w).reshape(n, w) > 0
         boxes: dict[str, tuple[int, int, int, int]] = {}
         vis: dict[str, int] = {}
         for i in np.flatnonzero(counts):
