@@ -1,0 +1,289 @@
+"""The pipeline core: one object that replay, the closed-loop simulator and the live robot drive alike.
+
+``instruct(text, stamp_ns)``: parse and ground the instruction (three models), choose the detector set
+(AP: the cheapest cover of the perception model's classes; EP: the whole bank), re-analyze stored
+keyframes when AP now needs classes it never ran, and put the annotations into the map.
+
+``step(frame) -> StepResult``: odometry into the map, detection with the active detectors, 2D -> 3D
+lifting, mapping, localization (the top particle's pose) and the occupancy grid from the scan,
+behavior inference in every particle's world, the policy and a reachable goal next to the chosen target. Every stage is timed (``toolkit.timing``); the step's own wall
+time is the ``cycle`` timing, the perception loop period of Table 1.
+
+No stage knows which source feeds it; the stages are passed in (or loaded with their defaults), so
+tests can hand in small ones.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..config import RunConfig
+from ..errors import AptkError
+from ..messages import Behavior, Frame, StepResult, WorldHypothesis
+from ..planning.astar import path_distances
+from ..planning.executive import planning_mask
+from ..planning.goals import ViewGeometry, goal_near
+from ..planning.grid import OccupancyGrid
+from ..planning.policy import Candidate, aggregate, choose
+from ..timing import StageTimer
+
+
+UNREACHABLE_FACTOR = 2.0  # psi's distance to a goal no known path reaches: this times the straight line
+LOOKED_RADIUS_M = 0.6
+LOOKED_DISCOUNT = 0.5
+
+
+class PipelineError(AptkError):
+    """The pipeline was driven wrongly (a step before any instruction) or a stage is missing."""
+
+
+@dataclass(frozen=True)
+class InstructResult:
+    """What ``instruct`` did: the grounding, the detector set, and any re-analysis of past frames."""
+
+    stamp_ns: int
+    text: str
+    grounding: Any
+    detectors: tuple[str, ...]
+    mapped_classes: frozenset[str]
+    uncovered: frozenset[str]
+    reanalyzed_classes: frozenset[str]
+    reanalysis_s: float
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+
+def grid_resolution_for(bounds: Sequence[float], max_cells: int = 40_000) -> float:
+    """0.1 m cells, coarser for big areas so A* stays fast (at most ``max_cells`` cells)."""
+    area = (bounds[2] - bounds[0]) * (bounds[3] - bounds[1])
+    return max(0.1, round(math.sqrt(area / max_cells) + 0.005, 2))
+
+
+class Pipeline:
+    """See the module docstring. ``world_bounds`` = (xmin, ymin, xmax, ymax) of the map frame."""
+
+    def __init__(self, config: RunConfig, world_bounds: Sequence[float], *, grounder=None, bank=None, lifter=None,
+                 semantic_map=None, sensing_range: float | None = None, view: ViewGeometry | None = None,
+                 grid: OccupancyGrid | None = None, localize_with_map: bool = True, warm_up: bool = True) -> None:
+        self.config = config
+        self.bounds = tuple(float(b) for b in world_bounds)
+        self.sensing_range = float(config.sensing_range_m or sensing_range or 4.5)
+        self.timer = StageTimer()
+        if grounder is None:
+            from ..nlu.grounder import Grounder
+
+            grounder = Grounder.load()
+        if bank is None:
+            from ..perception.bank import DetectorBank
+
+            bank = DetectorBank.load()
+        if lifter is None:
+            from ..perception.lift import Lifter
+
+            lifter = Lifter(max_range=self.sensing_range)
+        if semantic_map is None:
+            from ..mapping.config import MapConfig
+            from ..mapping.semantic_map import SemanticMap
+
+            mc = MapConfig(particles=config.particles, resample_threshold=config.resample_threshold,
+                           sensing_range=self.sensing_range, bounds=self.bounds,
+                           keyframe_stride=config.keyframe_stride, keyframe_capacity=config.keyframe_capacity)
+            semantic_map = SemanticMap(mc, np.random.default_rng(config.seed))
+        self.grounder, self.bank, self.lifter, self.map = grounder, bank, lifter, semantic_map
+        self.view = view or ViewGeometry()
+        self.localize_with_map = localize_with_map
+        self.robot_pose = None
+        self.grid = grid or OccupancyGrid(self.bounds, grid_resolution_for(self.bounds))
+        self.grounding = None
+        self.instructions: list[InstructResult] = []
+        self.detectors: tuple[str, ...] = ()
+        self.mapped_classes: frozenset[str] = frozenset()
+        self.ran_classes: frozenset[str] = frozenset()  # classes some detector has looked for so far
+        self.reanalysis_s = 0.0
+        self.hypotheses: list[WorldHypothesis] = []
+        self.candidates: list[Candidate] = []
+        self.best: Candidate | None = None  # the policy's choice at the last step (its target object)
+        self.steps = 0
+        if warm_up:
+            self._warm_up()
+        self.looked: list[tuple[float, float]] = []
+        self.bumps: list[tuple[float, float]] = []  # shared with the executive (places it bumped into something)
+        self.viewpoints: list[tuple[tuple[float, float], tuple[float, float]]] = []
+
+    @property
+    def mode(self) -> str:
+        return self.config.mode
+
+    # -- instructions --------------------------------------------------------------------------------
+    def instruct(self, text: str | None, stamp_ns: int, *, tree: str | None = None) -> InstructResult:
+        t: dict[str, float] = {}
+        with self.timer.stage("language"):
+            t0 = time.perf_counter()
+            grounding = self.grounder.ground(text, tree) if tree is not None else self.grounder.ground(text)
+            t["language"] = time.perf_counter() - t0
+        needed = frozenset(grounding.detectors)
+        from ..perception.select import select_detectors
+
+        if self.mode == "ep":
+            detectors = tuple(self.bank.names)
+            mapped = frozenset(c for d in self.bank.detectors for c in d.classes)
+            uncovered = needed - mapped
+        else:
+            sel = select_detectors(self.bank, needed)
+            detectors, mapped, uncovered = sel.detectors, frozenset(sel.covered), frozenset(sel.uncovered)
+        new = mapped - self.ran_classes
+        spent, reanalyzed = 0.0, frozenset()
+        if new and self.steps > 0 and len(getattr(self.map, "keyframes", ())) > 0:
+            # Detectors for these classes never ran: look for them in the stored past frames (AP only;
+            # EP ran everything from the start, so it has nothing new).
+            sub = select_detectors(self.bank, new).detectors
+
+            def detect_and_lift(frame: Frame, names=sub, classes=new):
+                dets = [d for d in self.bank.detect(frame.rgb, names) if d.class_name in classes]
+                return self.lifter.lift(frame, dets) if dets else []
+
+            with self.timer.stage("reanalysis"):
+                spent = float(self.map.reanalyze(detect_and_lift, set(new)))
+            t["reanalysis"] = spent
+            self.reanalysis_s += spent
+            reanalyzed = new
+        with self.timer.stage("annotate"):
+            t0 = time.perf_counter()
+            self.map.annotate(list(grounding.annotations))
+            t["annotate"] = time.perf_counter() - t0
+        self.ran_classes = self.ran_classes | mapped
+        self.grounding, self.detectors, self.mapped_classes = grounding, detectors, mapped
+        res = InstructResult(int(stamp_ns), grounding.text if getattr(grounding, "text", None) else (text or ""), grounding,
+                             detectors, mapped, uncovered, reanalyzed, spent, t)
+        self.instructions.append(res)
+        return res
+
+    # -- frames --------------------------------------------------------------------------------------
+    def step(self, frame: Frame, *, odom_pose=None) -> StepResult:
+        """One perception cycle on ``frame``. ``odom_pose`` is the wheel odometry (odom <- base_link) when
+        the source has it apart from the frame's map-frame belief; otherwise ``frame.base_pose`` serves."""
+        if self.grounding is None:
+            raise PipelineError("Pipeline.step called before any instruction; call instruct(text, stamp_ns) first")
+        tm = self.timer
+        t: dict[str, float] = {}
+        c0 = time.perf_counter()
+
+        def run(name: str, fn):
+            t0 = time.perf_counter()
+            with tm.stage(name):
+                out = fn()
+            t[name] = time.perf_counter() - t0
+            return out
+
+        odom = odom_pose if odom_pose is not None else frame.base_pose
+        run("predict", lambda: self.map.predict(odom, frame.stamp_ns))
+        detections = run("detect", lambda: list(self.bank.detect(frame.rgb, self.detectors)) if self.detectors else [])
+        observations = run("lift", lambda: list(self.lifter.lift(frame, detections)) if detections else [])
+        run("map", lambda: self.map.observe(frame, observations, set(self.mapped_classes)))
+        hyps = run("hypotheses", lambda: list(self.map.hypotheses()))
+        top = max(hyps, key=lambda h: h.weight) if hyps else None
+        robot = self._localize(frame, top)
+        if frame.scan is not None:
+            run("occupancy", lambda: self.grid.update_scan(frame.scan, robot))
+        per_world = run("behavior", lambda: [(h, self.grounder.behaviors(self.grounding, h)) for h in hyps])
+        rxy = (robot.translation[0], robot.translation[1])
+
+        def policy():
+            cands = self._discount_looked(aggregate(per_world))
+            # The executive's obstacle mask (lidar grid, mapped objects, bumps) and path lengths from the
+            # robot: goals must be reachable, and psi's distance is the path length.
+            seen = [o for o in top.objects if not o.is_predicted] if top is not None else []
+            blocked = planning_mask(self.grid, seen, self.bumps, free_at=rxy)
+            start = self.grid.to_cell(*rxy)
+            reach = path_distances(blocked, start)
+            res = self.grid.resolution
+
+            def goal_of(o):
+                return goal_near(o, rxy, self.grid, view=self.view, avoid=self._tried(o), blocked=blocked,
+                                 reach=reach)
+
+            def distance(goal):
+                cell = self.grid.to_cell(goal[0], goal[1])
+                steps = reach[cell] if self.grid.contains(goal[0], goal[1]) else -1
+                return steps * res if steps >= 0 else UNREACHABLE_FACTOR * math.dist(rxy, goal[:2])
+
+            best = choose(cands, rxy, goal_of, distance)
+            return cands, best
+
+        cands, best = run("policy", policy)
+        t["cycle"] = time.perf_counter() - c0
+        self.hypotheses, self.candidates, self.best = hyps, cands, best
+        self.steps += 1
+        self.robot_pose = robot
+        behavior: Behavior | None = best.behavior if best is not None else None
+        info = {
+            "worlds": len(hyps),
+            "hypotheses": hyps,
+            "candidates": cands[:5],
+            "score": best.score if best else 0.0,
+            "detected_objects": sum(1 for o in top.objects if not o.is_predicted) if top else 0,
+            "predicted_objects": sum(1 for o in top.objects if o.is_predicted) if top else 0,
+            "ess": float(self.map.effective_sample_size()) if hasattr(self.map, "effective_sample_size") else float("nan"),
+            "grounding_text": getattr(self.grounding, "text", ""),
+            "robot_pose": robot,
+        }
+        return StepResult(int(frame.stamp_ns), self.mode, tuple(self.detectors), tuple(detections), tuple(observations),
+                          behavior, float(top.weight) if top else 0.0, t, frame.index, False, info)
+
+    def _warm_up(self) -> None:
+        """Start-up work a robot does before the first command, so no run pays it inside a timed cycle
+        (and AP and EP compare fairly): open every detector's ONNX session and run it once (the first
+        inference allocates), build the parser's tables."""
+        names = tuple(getattr(self.bank, "names", ()))
+        if names:
+            self.bank.detect(np.zeros((self.config.image_height, self.config.image_width, 3), np.uint8), names)
+        try:
+            self.grounder.ground("go to the box")
+        except AptkError:
+            pass
+
+    def _localize(self, frame: Frame, top: WorldHypothesis | None):
+        """map <- base_link the rest of the cycle works in: the top particle's pose estimate when the map
+        keeps one (its objects live in that frame, corrected for odometry drift), else the frame's."""
+        if self.localize_with_map and top is not None and hasattr(self.map, "robot_pose"):
+            return top.robot_pose
+        return frame.base_pose
+
+    def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None) -> None:
+        """The executive looked at a target's place for a while without the map confirming (or refuting)
+        it, or could not get to its goal: behaviors targeting that place are discounted by
+        ``LOOKED_DISCOUNT`` from now on, and goals there avoid ``viewpoint`` (a safety net beside the
+        map's own negative evidence, for places the camera cannot see into from where it stood, and for
+        false detections)."""
+        self.looked.append((float(xy[0]), float(xy[1])))
+        if viewpoint is not None:
+            self.viewpoints.append(((float(xy[0]), float(xy[1])), (float(viewpoint[0]), float(viewpoint[1]))))
+
+    def _tried(self, o) -> list[tuple[float, float]]:
+        if not self.viewpoints:
+            return []
+        return [vp for place, vp in self.viewpoints if math.dist(place, o.position[:2]) < LOOKED_RADIUS_M]
+
+    def _discount_looked(self, cands: list[Candidate]) -> list[Candidate]:
+        if not self.looked:
+            return cands
+        out = []
+        for c in cands:
+            n = sum(1 for p in self.looked if math.dist(p, c.target.position[:2]) < LOOKED_RADIUS_M)
+            if n:
+                c = replace(c, probability=c.probability * LOOKED_DISCOUNT**n)
+            out.append(c)
+        out.sort(key=lambda c: -c.probability)
+        return out
+
+    def top_world(self) -> WorldHypothesis | None:
+        return max(self.hypotheses, key=lambda h: h.weight) if self.hypotheses else None
+
+    def close(self) -> None:
+        close = getattr(self.bank, "close", None)
+        if close:
+            close()

@@ -1,0 +1,101 @@
+"""Goal poses next to a target: a free spot from which the wrist camera sees the target, facing it.
+
+The wrist camera looks ahead and down from about 1.06 m, so an object is seen only between two
+distances (the image's top and bottom rows), and an object inside an open box only from close and
+high enough to look over the box's wall. The goal puts the target at ``VIEW_FRACTION`` of the way
+from the optical axis to the image's bottom row: steep enough to see into a box, with margin below.
+The stand-off follows from the mount (``ViewGeometry.from_mount``) and the target's height.
+Candidates on a circle around the target are kept when the inflated grid leaves them free; the one
+nearest the robot wins (ties broken by angle, deterministically).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ..messages import CameraIntrinsics, WorldObject
+from ..transforms import Transform
+from .grid import ROBOT_RADIUS_M, OccupancyGrid
+
+CANDIDATES = 24
+AVOID_RADIUS_M = 0.8
+VIEW_FRACTION = 0.8
+
+
+@dataclass(frozen=True)
+class ViewGeometry:
+    """Where the camera sits on the base and where it looks (from base_link <- camera optical)."""
+
+    height_m: float = 1.063
+    forward_m: float = 0.51
+    pitch_rad: float = math.radians(30.0)  # below the horizon
+    half_vfov_rad: float = math.atan(120.0 / 307.5)
+
+    @staticmethod
+    def from_mount(camera_in_base: Transform, intrinsics: CameraIntrinsics) -> "ViewGeometry":
+        m = camera_in_base.matrix()
+        z_axis = m[:3, 2]  # optical axis in base_link
+        pitch = math.atan2(-z_axis[2], math.hypot(z_axis[0], z_axis[1]))
+        half = math.atan2(intrinsics.height - intrinsics.cy, intrinsics.fy)
+        return ViewGeometry(float(m[2, 3]), float(np.hypot(m[0, 3], m[1, 3])), pitch, half)
+
+    def standoff(self, target_z: float) -> float:
+        """Horizontal distance base_link -> target centre that puts the target low in the image."""
+        dep = self.pitch_rad + VIEW_FRACTION * self.half_vfov_rad
+        drop = max(self.height_m - target_z, 0.1)
+        return self.forward_m + drop / math.tan(dep)
+
+
+def goal_radius(target: WorldObject, view: ViewGeometry) -> float:
+    clearance = 0.5 * math.hypot(target.size[0], target.size[1]) + ROBOT_RADIUS_M  # never closer than this
+    return max(view.standoff(float(target.position[2])), clearance)
+
+
+def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: OccupancyGrid | None = None, *,
+              view: ViewGeometry = ViewGeometry(), avoid: Sequence[tuple[float, float]] = (),
+              blocked: np.ndarray | None = None, reach: np.ndarray | None = None) -> tuple[float, float, float]:
+    """(x, y, yaw) next to ``target``: free in ``grid`` if given, nearest to the robot, facing the target.
+
+    With ``blocked`` (the planner's obstacle mask over ``grid``) spots are checked against it instead of
+    the plain inflated grid; with ``reach`` (path lengths in cells from the robot, -1 unreachable,
+    ``astar.path_distances``) only reachable spots count and "nearest" means the shortest path.
+    Spots within ``AVOID_RADIUS_M`` of ``avoid`` (viewpoints already tried for this place) are skipped
+    while others remain, so a hypothesis the camera could not check from one side is seen from another.
+    """
+    tx, ty = float(target.position[0]), float(target.position[1])
+    rad = goal_radius(target, view)
+    toward = math.atan2(robot_xy[1] - ty, robot_xy[0] - tx)  # the side facing the robot first
+    best = None
+    for scale in (1.0, 1.2, 1.45):
+        for k in range(CANDIDATES):
+            a = toward + 2 * math.pi * k / CANDIDATES
+            gx, gy = tx + scale * rad * math.cos(a), ty + scale * rad * math.sin(a)
+            d = math.hypot(gx - robot_xy[0], gy - robot_xy[1])
+            if grid is not None:
+                if not grid.contains(gx, gy):
+                    continue
+                cell = grid.to_cell(gx, gy)
+                if blocked is not None:
+                    if blocked[cell]:
+                        continue
+                elif not grid.is_free(gx, gy):
+                    continue
+                if reach is not None:
+                    if reach[cell] < 0:
+                        continue
+                    d = float(reach[cell]) * grid.resolution
+            if any(math.hypot(gx - ax, gy - ay) < AVOID_RADIUS_M for ax, ay in avoid):
+                continue
+            if best is None or d < best[0] - 1e-9:
+                best = (d, gx, gy)
+        if best is not None:
+            break
+    if best is None:  # nothing free around it (grid still empty near it): the side facing the robot
+        gx, gy = tx + rad * math.cos(toward), ty + rad * math.sin(toward)
+    else:
+        gx, gy = best[1], best[2]
+    return gx, gy, math.atan2(ty - gy, tx - gx)

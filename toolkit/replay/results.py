@@ -1,0 +1,77 @@
+"""Result files: JSON with one entry per mode (Table 1 under stable keys, the full RunConfig), and a
+Parquet table beside it with one row per entry, readable by pandas, polars or DuckDB. See docs/results.md."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..atomic import atomic_path, write_json_atomic
+from ..errors import AptkError
+from .metrics import TABLE1_KEYS
+
+FORMAT = "aptk-results/1"
+
+
+class ResultsError(AptkError):
+    """A results file is missing or is not an aptk results file."""
+
+
+def command_line() -> str:
+    return " ".join(["aptk", *sys.argv[1:]]) if sys.argv and sys.argv[0].endswith("aptk") else " ".join(sys.argv)
+
+
+def results_document(runs: list[dict[str, Any]], *, command: str | None = None) -> dict[str, Any]:
+    for r in runs:
+        missing = [k for k in TABLE1_KEYS if k not in r.get("table1", {})]
+        if missing:
+            raise ValueError(f"run entry for mode {r.get('mode')!r} lacks Table 1 keys {missing}")
+    return {"format": FORMAT, "command": command if command is not None else command_line(), "runs": runs}
+
+
+def write_results(path: str | Path, runs: list[dict[str, Any]], *, command: str | None = None) -> tuple[Path, Path]:
+    """Write ``path`` (JSON) and ``path`` with suffix .parquet; both atomically. Returns both paths."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    doc = results_document(runs, command=command)
+    write_json_atomic(path, doc)
+    rows = []
+    for r in runs:
+        row = {"mode": r["mode"], "source": r.get("source", {}).get("kind", ""), "world": r.get("source", {}).get("world") or "",
+               "dataset": r.get("source", {}).get("dataset") or ""}
+        for k in TABLE1_KEYS:
+            v = r["table1"].get(k)
+            row[k] = None if v is None else (bool(v) if k.endswith("_success") else float(v))
+        row["config_json"] = json.dumps(r.get("config", {}), sort_keys=True)
+        row["tasks_json"] = json.dumps(r.get("tasks", []))
+        row["stages_json"] = json.dumps(r.get("stages", {}), sort_keys=True)
+        row["command"] = doc["command"]
+        rows.append(row)
+    schema = pa.schema([("mode", pa.string()), ("source", pa.string()), ("world", pa.string()), ("dataset", pa.string())]
+                       + [(k, pa.bool_() if k.endswith("_success") else pa.float64()) for k in TABLE1_KEYS]
+                       + [("config_json", pa.string()), ("tasks_json", pa.string()), ("stages_json", pa.string()), ("command", pa.string())])
+    table = pa.Table.from_pylist(rows, schema=schema)
+    pq_path = path.with_suffix(".parquet")
+    with atomic_path(pq_path) as tmp:
+        pq.write_table(table, tmp, compression="zstd")
+    return path, pq_path
+
+
+def read_results(path: str | Path) -> dict[str, Any]:
+    path = Path(path)
+    if not path.is_file():
+        raise ResultsError(f"results file not found: {path} (write one with `aptk run ... --json {path}`)")
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise ResultsError(f"{path}: not JSON ({e.msg} at line {e.lineno}); expected an aptk results file") from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT or not isinstance(doc.get("runs"), list):
+        raise ResultsError(f"{path}: not an aptk results file (expected \"format\": \"{FORMAT}\" and a \"runs\" list)")
+    for i, r in enumerate(doc["runs"]):
+        if not isinstance(r, dict) or "mode" not in r or not isinstance(r.get("table1"), dict):
+            raise ResultsError(f"{path}: runs[{i}] lacks \"mode\" or \"table1\"")
+    return doc
