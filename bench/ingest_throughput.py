@@ -1,14 +1,20 @@
 """Ingest throughput and memory against the limits measured in the same run.
 
     .venv/bin/python -m bench.ingest_throughput [--size-gb 2.0] [--width 640 --height 480]
+    (--size-gb 0.3 --base-frames 30 for a quick iteration)
 
 1. Records a simulator run at 640x480 (raw rgb8 + 16UC1 depth, ROS1 bag) and, unless --full-sim,
    loops it (stamps shifted) into a recording of --size-gb; the simulator renders ~4 frames/s here.
-2. (a) raw read limit: rosbags AnyReader iterates and deserializes every message (cache warm).
+2. (a) raw read limit: rosbags AnyReader iterates and deserializes every message (cache warm),
+   measured right before and after the raw ingest (the mean is used: the cores are shared).
 3. (b) encoding limit: cv2 PNG encoding of a sample of the same frames on --workers threads and
-   nothing else, scaled to all frames.
+   nothing else, scaled to all frames, measured right before and after the png ingest.
 4. ``aptk ingest`` with --image-codec raw and png, each in a child process that reports its peak
-   RSS; and png on the un-looped short recording, to see that memory does not grow with length.
+   RSS and CPU (user, system) per thread; and png on the un-looped short recording, to see that
+   memory does not grow with length.
+5. Lower bounds from the parts an ingest cannot avoid, measured alone: sha256 of the input, zstd-1
+   of the images, and writing the output's bytes to a new file (here mostly the kernel filling fresh
+   page-cache pages).
 Prints MB/s, frames/s and the ratios; writes bench/results/ingest_throughput.json.
 """
 
@@ -53,7 +59,7 @@ def _child(args: argparse.Namespace) -> None:
                 if t.native_id:
                     names[t.native_id] = t.name.rsplit("_", 1)[0]
             for th in proc.threads():
-                cpu[th.id] = th.user_time + th.system_time
+                cpu[th.id] = (th.user_time, th.system_time)
             stop.wait(0.05)
 
     mon = threading.Thread(target=monitor, name="bench-monitor", daemon=True)
@@ -67,11 +73,13 @@ def _child(args: argparse.Namespace) -> None:
     stop.set()
     mon.join()
     threads: dict[str, float] = {}
-    for tid, c in cpu.items():
+    sys_threads: dict[str, float] = {}
+    for tid, (user, system) in cpu.items():
         n = names.get(tid, "other")
         if n != "bench-monitor":
-            threads[n] = round(threads.get(n, 0.0) + c, 2)
-    print(json.dumps({"wall_s": wall, "cpu_s": cpu_s, "cpu_s_by_thread": threads, "peak_rss_mb": _peak_rss_mb(),
+            threads[n] = round(threads.get(n, 0.0) + user + system, 2)
+            sys_threads[n] = round(sys_threads.get(n, 0.0) + system, 2)
+    print(json.dumps({"wall_s": wall, "cpu_s": cpu_s, "cpu_s_by_thread": threads, "sys_s_by_thread": sys_threads, "peak_rss_mb": _peak_rss_mb(),
                       "frames": s.frames, "messages": s.messages, "bytes": s.bytes_in}))
 
 
@@ -195,7 +203,7 @@ def _encode_limit(log: Path, sample: int, workers: int) -> dict:
     comp = zstandard.ZstdCompressor(level=1).compress(blob)
     zstd_cpu = (time.process_time() - c0) / n
     return {"pair_s_parallel": par, "pair_cpu_s": par_cpu, "rgb_s_one_core": one_rgb, "depth_s_one_core": one_depth,
-            "sample_pairs": n, "zstd1_cpu_s_per_pair": zstd_cpu, "zstd1_ratio": len(comp) / len(blob)}
+            "sample_pairs": float(n), "zstd1_cpu_s_per_pair": zstd_cpu, "zstd1_ratio": len(comp) / len(blob)}
 
 
 def _sha256_cpu(path: Path) -> float:
@@ -207,6 +215,29 @@ def _sha256_cpu(path: Path) -> float:
         while chunk := f.read(8 << 20):
             h.update(chunk)
     return time.process_time() - c0
+
+
+def _dir_bytes(d: Path) -> int:
+    return sum(f.stat().st_size for f in d.rglob("*") if f.is_file())
+
+
+def _write_cpu(path: Path, nbytes: int) -> float:
+    """CPU seconds (user + system) to write ``nbytes`` to a new file ``path`` (the caller removes it).
+
+    Here that is mostly the kernel copying into fresh page-cache pages (perf: copy_folio_from_iter),
+    a cost every ingest pays for its output and the read pass never does.
+    """
+    buf = memoryview(os.urandom(8 << 20))
+    r0 = resource.getrusage(resource.RUSAGE_SELF)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        left = nbytes
+        while left > 0:
+            left -= os.write(fd, buf[: min(left, len(buf))])
+    finally:
+        os.close(fd)
+    r1 = resource.getrusage(resource.RUSAGE_SELF)
+    return (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 def main() -> None:
@@ -256,13 +287,21 @@ def main() -> None:
 
         _read_pass(big)  # warm the page cache
         load0 = os.getloadavg()[0]
-        read_s, read_cpu, n_msgs = _read_pass(big)
-        print(f"(a) raw read pass (rosbags, deserialize all): {read_s:.2f} s ({read_cpu:.2f} s CPU), "
-              f"{size / 1e6 / read_s:.0f} MB/s, {n_msgs} messages")
-
-        enc = _encode_limit(big, 60, args.workers)
+        # Each limit is measured right before and right after the ingest it is compared with, and the
+        # mean is used: the 2 cores are shared, and the load changes within minutes.
+        r1 = _read_pass(big)
         raw_res = _run_child(big, work / "ds_raw", "raw", args.workers)
+        r2 = _read_pass(big)
+        read_s, read_cpu, n_msgs = (r1[0] + r2[0]) / 2, (r1[1] + r2[1]) / 2, r1[2]
+        print(f"(a) raw read pass (rosbags, deserialize all): {read_s:.2f} s ({read_cpu:.2f} s CPU), "
+              f"{size / 1e6 / read_s:.0f} MB/s, {n_msgs} messages (mean of {r1[0]:.2f} s before and "
+              f"{r2[0]:.2f} s after the raw ingest)")
         frames = raw_res["frames"]
+        enc1 = _encode_limit(big, 60, args.workers)
+        png_res = _run_child(big, work / "ds_png", "png", args.workers)
+        enc2 = _encode_limit(big, 60, args.workers)
+        enc = {k: (enc1[k] + enc2[k]) / 2 for k in enc1}
+        enc["pair_s_parallel_before_after"] = [enc1["pair_s_parallel"], enc2["pair_s_parallel"]]
         limit_s = enc["pair_s_parallel"] * frames
         print(f"(b) PNG encoding limit on {args.workers} threads: {enc['pair_s_parallel'] * 1e3:.1f} ms per rgb+depth pair "
               f"-> {limit_s:.1f} s for {frames} frames (one core: rgb {enc['rgb_s_one_core'] * 1e3:.1f} ms, "
@@ -270,8 +309,28 @@ def main() -> None:
         sha_cpu = _sha256_cpu(big)
         print(f"    parts of a raw ingest (CPU): sha256 of the file {sha_cpu:.1f} s, zstd level 1 of the images "
               f"{enc['zstd1_cpu_s_per_pair'] * frames:.1f} s (ratio {enc['zstd1_ratio']:.2f})")
-        png_res = _run_child(big, work / "ds_png", "png", args.workers)
         short_res = _run_child(base, work / "ds_short", "png", args.workers)
+
+        # Lower bounds from the parts each ingest cannot avoid, measured here (CPU seconds):
+        # raw = read + deserialize (the read pass) + sha256 of the input + zstd-1 of the images + writing
+        # its output; png = the encoding + sha256 + read + writing its output. Spread over the cores.
+        raw_out, png_out = _dir_bytes(work / "ds_raw"), _dir_bytes(work / "ds_png")
+        # both files kept until both are written: a write into just-freed page cache is cheaper
+        raw_write_cpu = _write_cpu(work / "write-cost-raw.bin", raw_out)
+        png_write_cpu = _write_cpu(work / "write-cost-png.bin", png_out)
+        for f in ("write-cost-raw.bin", "write-cost-png.bin"):
+            (work / f).unlink()
+        zstd_cpu = enc["zstd1_cpu_s_per_pair"] * frames
+        raw_floor_cpu = read_cpu + sha_cpu + zstd_cpu + raw_write_cpu
+        raw_floor_ratio = raw_floor_cpu / args.workers / read_cpu
+        png_floor_cpu = enc["pair_cpu_s"] * frames + sha_cpu + read_cpu + png_write_cpu
+        png_best_cpu_ratio = enc["pair_cpu_s"] * frames / png_floor_cpu
+        print(f"    writing the output alone (CPU): raw {raw_out / 1e6:.0f} MB {raw_write_cpu:.1f} s, "
+              f"png {png_out / 1e6:.0f} MB {png_write_cpu:.1f} s")
+        print(f"    lower bound of a raw ingest: read {read_cpu:.1f} + sha256 {sha_cpu:.1f} + zstd {zstd_cpu:.1f} + "
+              f"write {raw_write_cpu:.1f} = {raw_floor_cpu:.1f} s CPU; on {args.workers} cores "
+              f">= {raw_floor_ratio:.1f}x the read pass")
+        print(f"    best png CPU ratio: encoding / (encoding + sha256 + read + write) = {png_best_cpu_ratio:.2f}")
 
         raw_ratio = raw_res["wall_s"] / read_s
         png_ratio = limit_s / png_res["wall_s"]
@@ -300,12 +359,18 @@ def main() -> None:
                         "note": "2 cores shared with other jobs: wall-clock ratios depend on the load"},
             "recording": {"bytes": size, "loops": loops, "base_bytes": base.stat().st_size, "frames": frames,
                           "messages": n_msgs, "width": args.width, "height": args.height, "make_s": make_s},
-            "read_pass": {"seconds": read_s, "cpu_s": read_cpu, "mb_per_s": size / 1e6 / read_s},
+            "read_pass": {"seconds": read_s, "cpu_s": read_cpu, "mb_per_s": size / 1e6 / read_s,
+                          "seconds_before_after": [r1[0], r2[0]]},
             "encode_limit": {**enc, "seconds_all_frames": limit_s, "workers": args.workers},
             "ingest_raw": {**raw_res, "mb_per_s": size / 1e6 / raw_res["wall_s"], "frames_per_s": frames / raw_res["wall_s"]},
             "ingest_png": {**png_res, "mb_per_s": size / 1e6 / png_res["wall_s"], "frames_per_s": frames / png_res["wall_s"]},
             "ingest_png_short": short_res,
-            "raw_parts_cpu_s": {"sha256": sha_cpu, "zstd1_images": enc["zstd1_cpu_s_per_pair"] * frames},
+            "raw_parts_cpu_s": {"sha256": sha_cpu, "zstd1_images": zstd_cpu},
+            "output_bytes": {"raw": raw_out, "png": png_out},
+            "write_output_cpu_s": {"raw": raw_write_cpu, "png": png_write_cpu},
+            "lower_bounds": {"raw_ingest_cpu_s": raw_floor_cpu, "raw_ingest_over_read_pass_cpu_min": raw_floor_ratio,
+                             "png_encode_cpu_over_ingest_cpu_max": png_best_cpu_ratio,
+                             "note": "sums of the unavoidable parts measured in this run, spread over the cores"},
             "ratios": {"png_encode_cpu_over_ingest_cpu": png_cpu_ratio, "raw_ingest_over_read_pass": raw_ratio, "raw_ingest_cpu_over_read_pass_cpu": raw_res["cpu_s"] / read_cpu, "png_throughput_over_encode_limit": png_ratio,
                        "peak_rss_long_over_short": mem_growth},
             "goals": {"raw_ingest_over_read_pass_max": 2.0, "png_throughput_over_encode_limit_min": 0.8,

@@ -81,8 +81,12 @@ def _pixels(job: dict) -> np.ndarray:
     return buf.reshape(h, w, job["ch"]) if job["ch"] > 1 else buf.reshape(h, w)
 
 
-def encode_image(job: dict, role: str, codec: str) -> tuple[str, bytes, int, float]:
-    """(format, data, step, depth_scale) for a checked Image; runs in a worker thread (cv2 frees the GIL)."""
+def encode_image(job: dict, role: str, codec: str) -> tuple[str, Any, int, float]:
+    """(format, data, step, depth_scale) for a checked Image; runs in a worker thread (cv2 frees the GIL).
+
+    ``data`` is a bytes-like object (bytes, a uint8 array or a view of the read buffer), not copied
+    into ``bytes``: the table writer hands its buffer to Parquet as it is.
+    """
     enc = job["encoding"]
     scale = 0.0
     if role == "depth":
@@ -96,7 +100,7 @@ def encode_image(job: dict, role: str, codec: str) -> tuple[str, bytes, int, flo
             px = np.clip(np.rint(m * 1000.0), 0, 65535).astype(np.uint16)
             scale = 0.001
         ok, out = cv2.imencode(".png", px)  # depth is never lossy: PNG even when the colour codec is JPEG
-        return "png", out.tobytes(), 0, scale
+        return "png", out.reshape(-1), 0, scale
     if enc == "rgb8":
         px = cv2.cvtColor(px, cv2.COLOR_RGB2BGR)
     elif enc == "rgba8":
@@ -105,9 +109,9 @@ def encode_image(job: dict, role: str, codec: str) -> tuple[str, bytes, int, flo
         px = cv2.cvtColor(px, cv2.COLOR_BGRA2BGR)
     if codec == "jpeg":
         ok, out = cv2.imencode(".jpg", px, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
-        return "jpeg", out.tobytes(), 0, scale
+        return "jpeg", out.reshape(-1), 0, scale
     ok, out = cv2.imencode(".png", px)
-    return "png", out.tobytes(), 0, scale
+    return "png", out.reshape(-1), 0, scale
 
 
 def _png_size(b: bytes) -> tuple[int, int]:

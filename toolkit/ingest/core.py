@@ -156,11 +156,35 @@ def _source_files(p: Path) -> list[Path]:
     return sorted(x for x in p.rglob("*") if x.is_file()) if p.is_dir() else [p]
 
 
+_HASH_WINDOW = 32 << 20  # a multiple of mmap.ALLOCATIONGRANULARITY
+
+
 def _sha256(path: Path) -> str:
+    """sha256 of a file over mmap windows: no copy out of the page cache (hashlib frees the GIL on
+    large buffers, so this thread runs beside the reader); each window is unmapped before the next,
+    so resident memory stays at one window."""
+    import mmap
+
     h = hashlib.sha256()
     with open(path, "rb") as f:
-        while chunk := f.read(8 << 20):
-            h.update(chunk)
+        size = os.fstat(f.fileno()).st_size
+        if hasattr(mmap, "MAP_SHARED"):  # POSIX: pre-fault the window in one call
+            kw: dict = {"flags": mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0), "prot": mmap.PROT_READ}
+        else:
+            kw = {"access": mmap.ACCESS_READ}
+        off = 0
+        while off < size:
+            n = min(_HASH_WINDOW, size - off)
+            try:
+                m = mmap.mmap(f.fileno(), n, offset=off, **kw)
+            except (OSError, ValueError):  # not mappable (a pipe, an odd filesystem): plain reads
+                f.seek(off)
+                while chunk := f.read(8 << 20):
+                    h.update(chunk)
+                return h.hexdigest()
+            with m, memoryview(m) as mv:
+                h.update(mv)
+            off += n
     return h.hexdigest()
 
 
@@ -287,7 +311,11 @@ def _ingest_into(tmp: Path, out: Path, run: Run, roles, by_topic, profile, opt: 
                             if opt.image_codec == "raw" and len(owner) <= 4 * len(raw):
                                 job["copy"] = False  # pins at most a small read chunk until its row group is written
                             base.update(width=job["width"], height=job["height"], encoding=job["encoding"])
-                            fut = pool.submit(convert.encode_image, job, role, opt.image_codec)
+                            if opt.image_codec == "raw":  # nothing to encode: no round trip through the pool
+                                fut = cf.Future()
+                                fut.set_result(convert.encode_image(job, role, "raw"))
+                            else:
+                                fut = pool.submit(convert.encode_image, job, role, opt.image_codec)
                         pending.append((w, base, fut, role))
                         drain(max_pending)
                     elif role == "odometry":

@@ -119,8 +119,12 @@ class Ros1Bag:
             yield pos, op, hdr, dlen
             pos = pos + 8 + hlen + dlen
 
-    def _chunk_payload(self, f: BinaryIO, offset: int, hdr: dict, dlen: int) -> bytes:
+    def _chunk_payload(self, f: BinaryIO, offset: int, hdr: dict, dlen: int) -> bytes | memoryview:
         comp = hdr.get("compression", b"none").decode("ascii", "replace")
+        if comp == "none" and dlen >= _MAP_MIN:
+            mapped = _map(f, f.tell(), dlen)
+            if mapped is not None:
+                return mapped
         data = f.read(dlen)
         try:
             if comp == "none":
@@ -284,6 +288,25 @@ class Ros1Bag:
             raise IngestError(f"{self.path}: {what}; pass --salvage to keep what is readable")
         if record:
             self.damage.append(Damage(offset, what, max(0, lost)))
+
+
+_MAP_MIN = 256 << 10  # uncompressed chunks at least this large are mapped, not read
+
+
+def _map(f: BinaryIO, pos: int, n: int) -> memoryview | None:
+    """A read-only view of ``n`` bytes at ``pos`` mapped from the page cache (no copy, no fresh pages).
+
+    The mapping lives as long as a view of it (a message's data, a row waiting for its row group), so
+    resident memory stays at the chunks in flight; None where the file cannot be mapped.
+    """
+    import mmap
+
+    start = pos - pos % mmap.ALLOCATIONGRANULARITY
+    try:
+        m = mmap.mmap(f.fileno(), pos - start + n, access=mmap.ACCESS_READ, offset=start)
+    except (OSError, ValueError, AttributeError):
+        return None
+    return memoryview(m)[pos - start :]
 
 
 class _Corrupt(Exception):

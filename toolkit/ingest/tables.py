@@ -100,25 +100,32 @@ class StampStats:
         }
 
 
-def _to_arrow(values: list, typ: pa.DataType, scratch: np.ndarray | None = None) -> pa.Array:
-    """Blob and float-list columns built from one concatenated buffer (one copy, no per-value Python work).
+def _blob_chunks(values: list) -> pa.ChunkedArray:
+    """A binary column as one chunk per value, each wrapping the value's own buffer: no copy.
 
-    ``scratch``: a reusable byte buffer for the blob column (fresh 16 MB allocations cost page faults).
+    The image bytes (a view of the read chunk for raw, cv2's output array for PNG/JPEG) go straight
+    to the Parquet page writer; concatenating them first cost a full memcpy under the GIL.
     """
-    if typ == pa.binary() or (pa.types.is_list(typ) and typ.value_type == pa.float32()):
-        is_bin = typ == pa.binary()
-        parts = [np.frombuffer(v, np.uint8) if is_bin else np.asarray(v, np.float32) for v in values]
+    chunks = []
+    for v in values:
+        buf = pa.py_buffer(v)
+        off = pa.py_buffer(np.array([0, buf.size], np.int32))
+        chunks.append(pa.Array.from_buffers(pa.binary(), 1, [None, off, buf]))
+    return pa.chunked_array(chunks, pa.binary())
+
+
+def _to_arrow(values: list, typ: pa.DataType) -> pa.Array | pa.ChunkedArray:
+    """Blob columns without a copy; float-list columns from one concatenated buffer (no per-value Python work)."""
+    if typ == pa.binary():
+        return _blob_chunks(values)
+    if pa.types.is_list(typ) and typ.value_type == pa.float32():
+        parts = [np.asarray(v, np.float32) for v in values]
         lengths = np.fromiter((len(p) for p in parts), np.int64, len(parts))
         offsets = np.zeros(len(parts) + 1, np.int64)
         np.cumsum(lengths, out=offsets[1:])
         if offsets[-1] < 2**31:
-            if is_bin and scratch is not None and len(scratch) >= offsets[-1] and parts:
-                data = np.concatenate(parts, out=scratch[: offsets[-1]])
-            else:
-                data = np.concatenate(parts) if parts else np.zeros(0, np.uint8 if is_bin else np.float32)
+            data = np.concatenate(parts) if parts else np.zeros(0, np.float32)
             off = pa.py_buffer(offsets.astype(np.int32))
-            if is_bin:
-                return pa.Array.from_buffers(pa.binary(), len(parts), [None, off, pa.py_buffer(data)])
             return pa.ListArray.from_arrays(pa.Array.from_buffers(pa.int32(), len(parts) + 1, [None, off]),
                                             pa.array(data, pa.float32()))
     return pa.array(values, type=typ)
@@ -146,8 +153,6 @@ class TableWriter:
         self._rg_bytes, self._rg_rows = row_group_bytes, row_group_rows
         self._exec: ThreadPoolExecutor | None = None
         self._inflight = None
-        self._scratch: list[np.ndarray | None] = [None, None]
-        self._flushes = 0
         self._cols: dict[str, list] = {f.name: [] for f in self.schema}
         self._buffered_bytes = 0
         self.rows = 0
@@ -182,7 +187,8 @@ class TableWriter:
         """Hand the buffered rows to the background writer (compression runs there, GIL released)."""
         if not self._cols["log_time_ns"]:
             return
-        arrays = [_to_arrow(self._cols[f.name], f.type, self._scratch_for(f.name)) for f in self.schema]
+        arrays = [_to_arrow(self._cols[f.name], f.type) for f in self.schema]
+        arrays = [a if isinstance(a, pa.ChunkedArray) else pa.chunked_array([a], a.type) for a in arrays]
         table = pa.Table.from_arrays(arrays, schema=self.schema)
         for col in self._cols.values():
             col.clear()
@@ -191,17 +197,6 @@ class TableWriter:
         if self._exec is None:
             self._exec = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"aptk-write-{self.stream}")
         self._inflight = self._exec.submit(self._writer.write_table, table)
-
-    def _scratch_for(self, column: str) -> np.ndarray | None:
-        """Two alternating buffers for ``data``: the one in flight is never the one being filled."""
-        if column != "data":
-            return None
-        need = sum(len(v) for v in self._cols["data"])
-        k = self._flushes % 2
-        self._flushes += 1
-        if self._scratch[k] is None or len(self._scratch[k]) < need:
-            self._scratch[k] = np.empty(max(need, int(self._rg_bytes * 1.25)), np.uint8)
-        return self._scratch[k]
 
     def _wait(self) -> None:
         if self._inflight is not None:
