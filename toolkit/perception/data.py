@@ -36,16 +36,35 @@ class DataSpec:
     depth: bool = False
     width: int = 320
     height: int = 240
+    # Share of views aimed at a small object (scenes.SMALL) from close range (``close_range`` m):
+    # from 1-5.5 m an apple or a banana almost never covers 16 x 16 pixels, so without these views
+    # the small classes have hardly any evaluable (or learnable) instances.
+    close_views: float = 0.0
+    close_range: tuple[float, float] = (0.9, 2.0)
 
     def version(self) -> str:
         d = asdict(self) | {"generator": GENERATOR_VERSION}
         d.pop("name")
+        if not self.close_views:  # sets made before close views existed keep their version
+            d.pop("close_views")
+            d.pop("close_range")
+        else:
+            d["close_range"] = list(self.close_range)
         return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:12]
 
 
 # Training scenes and held-out scenes never share a seed (evaluation seeds start at 1,000,000).
 TRAIN = DataSpec("train", scene_seed0=1, scenes=160, views_per_scene=20, view_seed=11)
-EVAL = DataSpec("eval", scene_seed0=1_000_000, scenes=60, views_per_scene=12, view_seed=1_000_011, depth=True)
+# Extra training views of the small classes from close range (scene seeds 10,000-10,159), used by the
+# detectors whose recipe asks for them (TrainConfig.overrides).
+TRAIN_CLOSE = DataSpec("train-close", scene_seed0=10_000, scenes=160, views_per_scene=10, view_seed=10_011,
+                       close_views=0.7)
+# The held-out set: 200 scenes (seeds from 1,000,000), 12 views each, half of them close views of
+# small objects, so every class has enough evaluable instances (the first 60-scene, 1-5.5 m set had
+# 2 bananas and 5 apples of 16 x 16 pixels).
+EVAL = DataSpec("eval", scene_seed0=1_000_000, scenes=200, views_per_scene=12, view_seed=1_000_011, depth=True,
+                close_views=0.5)
+EVAL_V1 = DataSpec("eval", scene_seed0=1_000_000, scenes=60, views_per_scene=12, view_seed=1_000_011, depth=True)
 SMOKE = DataSpec("smoke", scene_seed0=500_000, scenes=3, views_per_scene=6, view_seed=500_011)
 SMOKE_EVAL = DataSpec("smoke-eval", scene_seed0=2_000_000, scenes=2, views_per_scene=4, view_seed=2_000_011, depth=True)
 
@@ -83,10 +102,49 @@ class RenderedSet:
         return self._rows[i]
 
 
+class _ConcatImages:
+    def __init__(self, parts) -> None:
+        self.parts = parts
+        self.offsets = np.cumsum([0] + [len(p) for p in parts])
+        self.shape = (int(self.offsets[-1]), *parts[0].shape[1:])
+
+    def __len__(self) -> int:
+        return int(self.offsets[-1])
+
+    def __getitem__(self, i: int):
+        k = int(np.searchsorted(self.offsets, i, side="right") - 1)
+        return self.parts[k][i - self.offsets[k]]
+
+
+class ConcatSet:
+    """Several rendered sets seen as one (images indexed in order), for training on extra views."""
+
+    def __init__(self, sets) -> None:
+        self.sets = list(sets)
+        self.path = self.sets[0].path
+        self.meta = self.sets[0].meta
+        self.images = _ConcatImages([s.images for s in self.sets])
+        offs = self.images.offsets
+        self.labels = {k: np.concatenate([s.labels[k] + (offs[j] if k == "image" else 0)
+                                          for j, s in enumerate(self.sets)]) for k in self.sets[0].labels}
+        self._rows = [r + sum(len(s.labels["image"]) for s in self.sets[:j])
+                      for j, s in enumerate(self.sets) for r in s._rows]
+
+    def __len__(self) -> int:
+        return len(self.images)
+
+    @property
+    def version(self) -> str:
+        return "+".join(s.version for s in self.sets)
+
+    def rows(self, i: int) -> np.ndarray:
+        return self._rows[i]
+
+
 def build(spec: DataSpec, root: Path | None = None, *, quiet: bool = False, force: bool = False) -> RenderedSet:
     """Render ``spec`` into the cache (or reuse it when present with the same version)."""
     from ..sim.render import Renderer
-    from .scenes import random_scene, random_view
+    from .scenes import SMALL, random_scene, random_view
 
     root = Path(root) if root is not None else CACHE
     out = root / f"{spec.name}-{spec.version()}"
@@ -109,11 +167,21 @@ def build(spec: DataSpec, root: Path | None = None, *, quiet: bool = False, forc
                 world = random_scene(spec.scene_seed0 + s)
                 ren = Renderer(world, k, seed=spec.view_seed + s, max_range=8.0)
                 classes = sorted({o.class_name for o in world.objects})
+                small = sorted({o.class_name for o in world.objects} & set(SMALL))
                 for _ in range(spec.views_per_scene):
                     # Class-balanced aim: a class present in the scene, then one of its objects.
-                    cls = classes[int(rng.integers(len(classes)))]
+                    close = bool(spec.close_views) and bool(small) and rng.random() < spec.close_views
+                    pool = small if close else classes
+                    cls = pool[int(rng.integers(len(pool)))]
                     cands = [j for j, o in enumerate(world.objects) if o.class_name == cls]
                     view = None
+                    if close:
+                        # Small objects on a table or chair come closest to the camera (it looks ahead
+                        # and down from 1.3 m and sees the floor only from 1.5 m on): aim at those first.
+                        up = [j for j in cands if world.objects[j].parent_relation == "on"]
+                        cands = up or cands
+                        view = random_view(world, rng, cands[int(rng.integers(len(cands)))],
+                                           distance=tuple(spec.close_range))
                     while view is None:
                         view = random_view(world, rng, cands[int(rng.integers(len(cands)))])
                         if view is None:

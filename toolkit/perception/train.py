@@ -54,29 +54,45 @@ class TrainConfig:
     zoom: float = 2.0
     min_side: float = 8.0
     min_pixels: int = 64
-    # Per-detector departures: (name, steps, hard-negative fraction, zoom, min_side, min_pixels).
-    # box and crackers_box were trained (and kept) with the first recipe (no zoom, 4 px / 30 px); the
-    # ball, easily confused with apples, drills and cans at a distance, with more steps and more hard
-    # negatives; the classes that scored lowest after 500 steps get 1000.
-    overrides: tuple[tuple[str, int, float, float, float, int], ...] = (
-        ("ball", 1200, 0.45, 2.0, 8.0, 64),
+    # Per-detector departures: (name, steps, hard-negative fraction, zoom, min_side, min_pixels[, extras]).
+    # box was trained (and kept) with the first recipe (no zoom, 4 px / 30 px), bottle with 1000 steps.
+    # Every detector under 0.9 held-out AP50 after 500-1200 steps was retrained longer (1400-3000 steps)
+    # on the training set plus its close views of small objects (``close``), with half of its hard
+    # negatives from the classes it fired on in the training images (``confusers``); each was kept
+    # only where its held-out AP50 improved (docs/perception.md).
+    overrides: tuple[tuple, ...] = (
+        ("ball", 1400, 0.45, 2.0, 8.0, 64, (("close", True), ("confusers", ("crackers_box", "apple", "drill", "can"))),),
         ("box", 500, 0.3, 1.0, 4.0, 30),
-        ("crackers_box", 500, 0.3, 1.0, 4.0, 30),
-        ("table", 1000, 0.3, 2.0, 8.0, 64),
-        ("chair", 1000, 0.3, 2.0, 8.0, 64),
-        ("can", 1000, 0.3, 2.0, 8.0, 64),
-        ("bowl", 1000, 0.3, 2.0, 8.0, 64),
-        ("mug", 1000, 0.3, 2.0, 8.0, 64),
-        ("hammer", 1000, 0.3, 2.0, 8.0, 64),
-        ("apple", 1000, 0.45, 2.0, 8.0, 64),
+        ("crackers_box", 1400, 0.35, 1.0, 4.0, 30, (("close", True), ("confusers", ("ball", "apple", "bottle"))),),
+        ("bowl", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("laptop", "book", "ball"))),),
+        ("mug", 1800, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("can", "bottle", "book", "bucket"))),),
+        ("table", 4500, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("chair", "box"))),),
+        ("chair", 1800, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("table", "barrel", "backpack"))),),
+        ("apple", 1800, 0.4, 2.0, 8.0, 64, (("close", True), ("confusers", ("ball", "crackers_box", "banana"))),),
+        ("hammer", 2400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("banana", "book", "drill"))),),
         ("bottle", 1000, 0.3, 2.0, 8.0, 64),
+        ("can", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("ball", "drill", "bottle", "mug"))),),
+        ("banana", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("drill", "hammer", "apple"))),),
+        ("laptop", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("backpack", "chair", "bucket"))),),
+        ("backpack", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("laptop", "chair", "barrel"))),),
+        ("drill", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("can", "bottle", "ball"))),),
+        ("barrel", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("plant", "chair", "backpack"))),),
     )
 
     def plan(self, name: str, default_steps: int) -> dict:
-        """Steps and sampling recipe of one detector."""
-        for n, steps, neg, zoom, side, pix in self.overrides:
+        """Steps and sampling recipe of one detector.
+
+        An override may carry a 7th item, ``((key, value), ...)`` extras: ``close`` (also train on
+        ``data.TRAIN_CLOSE``, the close views of small objects), ``positives`` (share of crops around
+        the detector's own objects, default 0.5) and ``confusers`` (classes whose objects make up
+        half of the hard-negative crops: the ones this detector mistakes for its own).
+        """
+        for n, steps, neg, zoom, side, pix, *extra in self.overrides:
             if n == name:
-                return {"steps": steps, "negatives": neg, "zoom": zoom, "min_side": side, "min_pixels": pix}
+                plan = {"steps": steps, "negatives": neg, "zoom": zoom, "min_side": side, "min_pixels": pix}
+                for k, v in (extra[0] if extra else ()):
+                    plan[k] = list(v) if isinstance(v, tuple) else v
+                return plan
         return {"steps": default_steps, "negatives": 0.3, "zoom": self.zoom, "min_side": self.min_side,
                 "min_pixels": self.min_pixels}
 
@@ -115,9 +131,10 @@ class Sampler:
 
     def __init__(self, data, classes: Sequence[str], rng: np.random.Generator, balanced: bool = True,
                  negatives: float = 0.3, zoom: float = 1.0, min_side: float = MIN_SIDE,
-                 min_pixels: int = MIN_PIXELS) -> None:
+                 min_pixels: int = MIN_PIXELS, positives: float = 0.5, confusers: Sequence[str] = ()) -> None:
         self.data = data
         self.negatives = float(negatives)
+        self.positives = float(positives)
         self.zoom, self.min_side, self.min_pixels = float(zoom), float(min_side), int(min_pixels)
         self.cls_idx = np.array([class_index(c) for c in classes])
         self.local = {int(c): i for i, c in enumerate(self.cls_idx)}
@@ -129,6 +146,8 @@ class Sampler:
         self.pos_rows = np.flatnonzero(mine)
         self.neg_rows = np.flatnonzero(~np.isin(lab["cls"], self.cls_idx) & big)
         self.any_rows = np.flatnonzero(big)
+        conf = np.array([class_index(c) for c in confusers], dtype=np.int64)
+        self.confuser_rows = np.flatnonzero(np.isin(lab["cls"], conf) & big) if len(conf) else np.zeros(0, np.int64)
         if len(self.pos_rows) == 0:
             raise PerceptionError(f"no training objects of classes {list(classes)} in {data.path}; "
                                   "train other classes (--classes), or render a larger set")
@@ -138,9 +157,11 @@ class Sampler:
         u = rng.random()
         if not self.balanced:
             return int(self.any_rows[rng.integers(len(self.any_rows))]) if u < 0.6 else -1
-        if u < 0.5:
+        if u < self.positives:
             return int(self.pos_rows[rng.integers(len(self.pos_rows))])
-        if u < 0.5 + self.negatives and len(self.neg_rows):
+        if u < self.positives + self.negatives and len(self.neg_rows):
+            if len(self.confuser_rows) and rng.random() < 0.5:
+                return int(self.confuser_rows[rng.integers(len(self.confuser_rows))])
             return int(self.neg_rows[rng.integers(len(self.neg_rows))])
         return -1
 
@@ -227,7 +248,8 @@ def slice_classes(state: dict, all_classes: Sequence[str], keep: Sequence[str]) 
 
 def train_detector(data, name: str, classes: Sequence[str], cfg: TrainConfig, *, width: float, steps: int,
                    init: dict | None = None, balanced: bool = True, lr: float | None = None, negatives: float = 0.3,
-                   zoom: float = 1.0, min_side: float = MIN_SIDE, min_pixels: int = MIN_PIXELS, quiet: bool = False):
+                   zoom: float = 1.0, min_side: float = MIN_SIDE, min_pixels: int = MIN_PIXELS, positives: float = 0.5,
+                   confusers: Sequence[str] = (), quiet: bool = False):
     """Train one detector (from ``init`` weights when given); returns (net, TrainResult)."""
     import torch
 
@@ -241,7 +263,7 @@ def train_detector(data, name: str, classes: Sequence[str], cfg: TrainConfig, *,
     if init is not None:
         net.load_state_dict(init)
     sampler = Sampler(data, classes, rng, balanced=balanced, negatives=negatives, zoom=zoom, min_side=min_side,
-                      min_pixels=min_pixels)
+                      min_pixels=min_pixels, positives=positives, confusers=confusers)
     lr = cfg.lr if lr is None else lr
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=cfg.weight_decay)
     warm = max(1, steps // 20)
@@ -352,9 +374,17 @@ def _finetune_one(a) -> TrainResult:
     base = pretrain(ds, cfg, Path(cache_dir), quiet=True, log=lambda *x: None)
     init = slice_classes(base, CLASS_NAMES, cls)
     plan = cfg.plan(name, steps)
-    net, res = train_detector(ds, name, cls, cfg, width=cfg.width, steps=steps, init=init, lr=cfg.finetune_lr,
+    data = {"name": spec.name, "version": spec.version(), "spec": asdict(spec)}
+    train_ds = ds
+    if plan.get("close"):
+        close = D.build(D.TRAIN_CLOSE, Path(cache_dir), quiet=True)
+        train_ds = D.ConcatSet([ds, close])
+        data["extra"] = {"name": D.TRAIN_CLOSE.name, "version": D.TRAIN_CLOSE.version(),
+                         "spec": asdict(D.TRAIN_CLOSE)}
+    net, res = train_detector(train_ds, name, cls, cfg, width=cfg.width, steps=steps, init=init, lr=cfg.finetune_lr,
                               negatives=plan["negatives"], zoom=plan["zoom"], min_side=plan["min_side"],
-                              min_pixels=plan["min_pixels"], quiet=quiet)
+                              min_pixels=plan["min_pixels"], positives=plan.get("positives", 0.5),
+                              confusers=plan.get("confusers", ()), quiet=quiet)
     out_dir = Path(out_dir)
     export_onnx(net, out_dir / f"{name}.onnx")
     meta = {
@@ -364,7 +394,7 @@ def _finetune_one(a) -> TrainResult:
         "training": {"seed": res.seed, "steps": steps, "sampling": plan, "init": "shared 20-class pretraining",
                      "pretrain_seed": detector_seed(cfg.seed, "pretrain"), "pretrain_steps": cfg.pretrain_steps,
                      "seconds": round(res.seconds, 1), "final_loss": round(res.final_loss, 4), "config": cfg.to_json(),
-                     "data": {"name": spec.name, "version": spec.version(), "spec": asdict(spec)}},
+                     "data": data},
         "command": command,
     }
     write_json_atomic(out_dir / f"{name}.json", meta)
