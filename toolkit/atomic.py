@@ -10,6 +10,17 @@ from contextlib import contextmanager
 from pathlib import Path
 
 
+def replace_dir(tmp: Path, path: Path) -> None:
+    """Move a finished directory ``tmp`` to ``path``; an existing one is removed only after the swap."""
+    if path.exists():
+        old = path.with_name(f".{path.name}.old-{os.getpid()}")
+        os.replace(path, old)
+        os.replace(tmp, path)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(tmp, path)
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -35,13 +46,7 @@ def atomic_path(path: str | os.PathLike, *, is_dir: bool = False):
     try:
         yield tmp
         if is_dir:
-            if path.exists():
-                old = path.with_name(f".{path.name}.old-{os.getpid()}")
-                os.replace(path, old)
-                os.replace(tmp, path)
-                shutil.rmtree(old, ignore_errors=True)
-            else:
-                os.replace(tmp, path)
+            replace_dir(tmp, path)
         else:
             os.replace(tmp, path)
     except BaseException:

@@ -24,6 +24,7 @@ from typing import Any
 import pyarrow.parquet as pq
 
 from ..dataset.format import FORMAT_NAME, FORMAT_VERSION, FRAMES_PATH, INFO_PATH, MCAP_PATH, WORLD_PATH, stream_path
+from ..atomic import replace_dir
 from ..errors import IngestError
 from ..progress import progress_bar
 from . import convert
@@ -102,14 +103,8 @@ def _pid_alive(pid: int) -> bool:
 
 def _clean_stale(out: Path) -> None:
     """Remove temporaries left by an ingest that was killed (its process is gone)."""
-    for p in out.parent.glob(f".{out.name}.partial-*"):
-        try:
-            pid = int(p.name.rsplit("-", 1)[1])
-        except ValueError:
-            continue
-        if not _pid_alive(pid):
-            shutil.rmtree(p, ignore_errors=True)
-    for p in out.parent.glob(f".{out.name}.old-*"):
+    stale = [*out.parent.glob(f".{out.name}.partial-*"), *out.parent.glob(f".{out.name}.old-*")]
+    for p in stale:
         try:
             pid = int(p.name.rsplit("-", 1)[1])
         except ValueError:
@@ -131,16 +126,6 @@ def check_output(out: Path, inputs: list[Path], force: bool) -> None:
             raise IngestError(f"{out} already exists; pass --force to replace it (the old one is kept until the new one is complete)")
         if any(out.iterdir()) and not (out / INFO_PATH).is_file():
             raise IngestError(f"{out} exists and is not an aptk dataset; --force only replaces datasets, remove it yourself")
-
-
-def _finalize(tmp: Path, out: Path) -> None:
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        os.replace(out, old)
-        os.replace(tmp, out)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(tmp, out)
 
 
 class _Terminated(KeyboardInterrupt):
@@ -221,7 +206,7 @@ def ingest(paths: list[str | Path], out: str | Path, options: IngestOptions | No
         old_handler = signal.signal(signal.SIGTERM, _on_term)
     try:
         summary = _ingest_into(tmp, out, run, roles, by_topic, profile, opt, paths)
-        _finalize(tmp, out)
+        replace_dir(tmp, out)
         summary.out = out
         return summary
     except BaseException:
