@@ -61,7 +61,9 @@ class TrainConfig:
     # negatives from the classes it fired on in the training images (``confusers``); each was kept
     # only where its held-out AP50 improved (docs/perception.md).
     overrides: tuple[tuple, ...] = (
-        ("ball", 1400, 0.45, 2.0, 8.0, 64, (("close", True), ("confusers", ("crackers_box", "apple", "drill", "can"))),),
+        # ball: 2,400 steps, 55 % hard negatives (half of them crackers boxes: it fired on a crackers box
+        # inside a box in indoor-controlled), 40 % positives; was 1,400 steps, 45 %, four confusers
+        ("ball", 2400, 0.55, 2.0, 8.0, 64, (("close", True), ("positives", 0.4), ("confusers", ("crackers_box",))),),
         ("box", 500, 0.3, 1.0, 4.0, 30),
         ("crackers_box", 1400, 0.35, 1.0, 4.0, 30, (("close", True), ("confusers", ("ball", "apple", "bottle"))),),
         ("bowl", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("laptop", "book", "ball"))),),
