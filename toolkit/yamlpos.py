@@ -70,3 +70,12 @@ def load_located(text: str, source: str) -> Located:
 def load_located_file(path: str | Path) -> Located:
     path = Path(path)
     return load_located(path.read_text(encoding="utf-8"), str(path))
+
+
+def bundled_or_path(name_or_path: str | Path, folder: Path) -> Path:
+    """A bundled ``folder/NAME.yaml`` when given a bare name that exists there, else the path as given."""
+    s = str(name_or_path)
+    path = Path(s)
+    if not path.suffix and (folder / f"{s}.yaml").is_file():
+        return folder / f"{s}.yaml"
+    return path

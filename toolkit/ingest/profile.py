@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import IngestError
-from ..yamlpos import safe_load
+from ..yamlpos import bundled_or_path, safe_load
 
 PROFILE_DIR = Path(__file__).with_name("profiles")
 
@@ -50,9 +50,7 @@ def bundled_profiles() -> list[str]:
 
 def load_profile(name_or_path: str | Path) -> Profile:
     s = str(name_or_path)
-    path = Path(s)
-    if not path.suffix and (PROFILE_DIR / f"{s}.yaml").is_file():
-        path = PROFILE_DIR / f"{s}.yaml"
+    path = bundled_or_path(s, PROFILE_DIR)
     if not path.is_file():
         raise IngestError(f"no topic profile {s!r}: not a file, and the bundled profiles are {', '.join(bundled_profiles())}")
     try:

@@ -35,7 +35,16 @@ class _Sink:
         raise NotImplementedError
 
 
-class Ros1Sink(_Sink):
+class _RosbagsSink(_Sink):
+    """A sink over a rosbags writer (ROS1 or ROS 2); handles are (connection, msgtype, topic)."""
+
+    def write(self, handle, log_ns: int, msg) -> None:
+        conn, msgtype, topic = handle
+        self.w.write(conn, int(log_ns), self.msgs.serialize(msg, msgtype))
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+
+
+class Ros1Sink(_RosbagsSink):
     def __init__(self, final: Path, compression: str) -> None:
         from rosbags.rosbag1 import Writer
 
@@ -58,11 +67,6 @@ class Ros1Sink(_Sink):
         conn = self.w.add_connection(topic, msgtype, typestore=self.msgs.ts, latching=1 if latched else None)
         return (conn, msgtype, topic)
 
-    def write(self, handle, log_ns: int, msg) -> None:
-        conn, msgtype, topic = handle
-        self.w.write(conn, int(log_ns), self.msgs.serialize(msg, msgtype))
-        self.counts[topic] = self.counts.get(topic, 0) + 1
-
     def close(self) -> None:
         self.w.close()
         os.replace(self.tmp, self.final)
@@ -75,7 +79,7 @@ class Ros1Sink(_Sink):
         self.tmp.unlink(missing_ok=True)
 
 
-class Ros2McapSink(_Sink):
+class Ros2McapSink(_RosbagsSink):
     """A rosbag2 directory (metadata.yaml + NAME_0.mcap), built under a temporary parent directory."""
 
     def __init__(self, final: Path, compression: str) -> None:
@@ -94,11 +98,6 @@ class Ros2McapSink(_Sink):
         qos = (_latched_qos(),) if latched else ()
         conn = self.w.add_connection(topic, msgtype, typestore=self.msgs.ts, offered_qos_profiles=qos)
         return (conn, msgtype, topic)
-
-    def write(self, handle, log_ns: int, msg) -> None:
-        conn, msgtype, topic = handle
-        self.w.write(conn, int(log_ns), self.msgs.serialize(msg, msgtype))
-        self.counts[topic] = self.counts.get(topic, 0) + 1
 
     def close(self) -> None:
         self.w.close()

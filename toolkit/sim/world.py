@@ -21,7 +21,7 @@ from ..classes import BY_NAME, CLASS_NAMES, CONTAINERS, SUPPORTS
 from ..errors import WorldSpecError
 from ..messages import WorldHypothesis, WorldObject, WorldRelation
 from ..transforms import Transform
-from ..yamlpos import Located, load_located
+from ..yamlpos import Located, bundled_or_path, load_located
 
 FORMAT = "aptk-world/1"
 BUNDLED_DIR = Path(__file__).parent / "worlds"
@@ -452,9 +452,7 @@ def bundled_worlds() -> list[str]:
 def load_world(name_or_path: str | Path) -> WorldSpec:
     """Load a bundled world by name, or a world file by path."""
     s = str(name_or_path)
-    path = Path(s)
-    if not path.suffix and (BUNDLED_DIR / f"{s}.yaml").is_file():
-        path = BUNDLED_DIR / f"{s}.yaml"
+    path = bundled_or_path(s, BUNDLED_DIR)
     if not path.is_file():
         raise WorldSpecError(f"no world {s!r}: not a file, and the bundled worlds are {', '.join(bundled_worlds()) or 'none'}")
     return parse_world_text(path.read_text(encoding="utf-8"), str(path))
