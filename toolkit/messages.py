@@ -80,12 +80,18 @@ class Frame:
 
 @dataclass(frozen=True)
 class Detection:
-    """A 2D detection: class, pixel box (x0, y0, x1, y1), score in [0, 1], and the detector that made it."""
+    """A 2D detection: class, pixel box (x0, y0, x1, y1), score in [0, 1], and the detector that made it.
+
+    ``p_true`` is the calibrated probability that it is a real object of its class and ``evidence`` the
+    log-likelihood ratio one more such detection adds (``toolkit.perception.calibrate``); None when the
+    detector has no calibration (then the map reads the score as the probability)."""
 
     class_name: str
     box: tuple[float, float, float, float]
     score: float
     detector: str = ""
+    p_true: float | None = None
+    evidence: float | None = None
 
 
 @dataclass(frozen=True)
@@ -141,6 +147,8 @@ class WorldObject:
     yaw: float = 0.0
     is_predicted: bool = False
     class_probability: float = 1.0
+    existence: float = 1.0  # P(the object is real) from its detections and misses (mapping, existence)
+    detections: int = 0  # frames that detected it (seen objects)
 
 
 @dataclass(frozen=True)

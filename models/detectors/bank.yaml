@@ -10,6 +10,12 @@ detectors:
   - ball
   cost_s: 0.001825
   threshold: 0.3
+  calibration:
+    ball:
+      a: 2.092
+      b: 0.2444
+      base_rate: 0.7308
+      n: 483
 - name: box
   type: tiny
   model: box.onnx
@@ -17,6 +23,12 @@ detectors:
   - box
   cost_s: 0.001797
   threshold: 0.3
+  calibration:
+    box:
+      a: 2.4018
+      b: -0.6306
+      base_rate: 0.5021
+      n: 948
 - name: crackers_box
   type: tiny
   model: crackers_box.onnx
@@ -24,6 +36,12 @@ detectors:
   - crackers_box
   cost_s: 0.001793
   threshold: 0.3
+  calibration:
+    crackers_box:
+      a: 2.6815
+      b: -0.6792
+      base_rate: 0.6018
+      n: 776
 - name: drill
   type: tiny
   model: drill.onnx
@@ -31,6 +49,12 @@ detectors:
   - drill
   cost_s: 0.001963
   threshold: 0.3
+  calibration:
+    drill:
+      a: 3.6805
+      b: -0.0044
+      base_rate: 0.6415
+      n: 661
 - name: mug
   type: tiny
   model: mug.onnx
@@ -38,6 +62,12 @@ detectors:
   - mug
   cost_s: 0.001961
   threshold: 0.3
+  calibration:
+    mug:
+      a: 2.6183
+      b: 0.0855
+      base_rate: 0.5451
+      n: 543
 - name: bottle
   type: tiny
   model: bottle.onnx
@@ -45,6 +75,12 @@ detectors:
   - bottle
   cost_s: 0.001975
   threshold: 0.3
+  calibration:
+    bottle:
+      a: 2.7386
+      b: -0.0796
+      base_rate: 0.5335
+      n: 686
 - name: bowl
   type: tiny
   model: bowl.onnx
@@ -52,6 +88,12 @@ detectors:
   - bowl
   cost_s: 0.001958
   threshold: 0.3
+  calibration:
+    bowl:
+      a: 2.8062
+      b: 0.0192
+      base_rate: 0.5835
+      n: 509
 - name: can
   type: tiny
   model: can.onnx
@@ -59,6 +101,12 @@ detectors:
   - can
   cost_s: 0.001974
   threshold: 0.3
+  calibration:
+    can:
+      a: 2.9814
+      b: 0.4506
+      base_rate: 0.6514
+      n: 416
 - name: chair
   type: tiny
   model: chair.onnx
@@ -66,6 +114,12 @@ detectors:
   - chair
   cost_s: 0.001971
   threshold: 0.3
+  calibration:
+    chair:
+      a: 1.7398
+      b: 0.9491
+      base_rate: 0.6821
+      n: 1101
 - name: table
   type: tiny
   model: table.onnx
@@ -73,6 +127,12 @@ detectors:
   - table
   cost_s: 0.001965
   threshold: 0.3
+  calibration:
+    table:
+      a: 1.5536
+      b: 1.603
+      base_rate: 0.8105
+      n: 1203
 - name: cone
   type: tiny
   model: cone.onnx
@@ -80,6 +140,12 @@ detectors:
   - cone
   cost_s: 0.001987
   threshold: 0.3
+  calibration:
+    cone:
+      a: 3.1469
+      b: -0.4648
+      base_rate: 0.7217
+      n: 575
 - name: barrel
   type: tiny
   model: barrel.onnx
@@ -87,6 +153,12 @@ detectors:
   - barrel
   cost_s: 0.001986
   threshold: 0.3
+  calibration:
+    barrel:
+      a: 2.4483
+      b: -0.2334
+      base_rate: 0.5904
+      n: 857
 - name: bucket
   type: tiny
   model: bucket.onnx
@@ -94,6 +166,12 @@ detectors:
   - bucket
   cost_s: 0.001973
   threshold: 0.3
+  calibration:
+    bucket:
+      a: 3.4078
+      b: -0.6465
+      base_rate: 0.5508
+      n: 777
 - name: backpack
   type: tiny
   model: backpack.onnx
@@ -101,6 +179,12 @@ detectors:
   - backpack
   cost_s: 0.001975
   threshold: 0.3
+  calibration:
+    backpack:
+      a: 2.7642
+      b: -0.2161
+      base_rate: 0.5545
+      n: 871
 - name: book
   type: tiny
   model: book.onnx
@@ -108,6 +192,12 @@ detectors:
   - book
   cost_s: 0.001938
   threshold: 0.3
+  calibration:
+    book:
+      a: 3.1768
+      b: -1.0388
+      base_rate: 0.404
+      n: 901
 - name: hammer
   type: tiny
   model: hammer.onnx
@@ -115,6 +205,12 @@ detectors:
   - hammer
   cost_s: 0.001929
   threshold: 0.3
+  calibration:
+    hammer:
+      a: 3.1795
+      b: -0.0932
+      base_rate: 0.4941
+      n: 597
 - name: banana
   type: tiny
   model: banana.onnx
@@ -122,6 +218,12 @@ detectors:
   - banana
   cost_s: 0.001883
   threshold: 0.3
+  calibration:
+    banana:
+      a: 1.7707
+      b: 1.283
+      base_rate: 0.8303
+      n: 277
 - name: apple
   type: tiny
   model: apple.onnx
@@ -129,6 +231,12 @@ detectors:
   - apple
   cost_s: 0.001971
   threshold: 0.3
+  calibration:
+    apple:
+      a: 1.9519
+      b: 0.0171
+      base_rate: 0.6061
+      n: 297
 - name: plant
   type: tiny
   model: plant.onnx
@@ -136,6 +244,12 @@ detectors:
   - plant
   cost_s: 0.001931
   threshold: 0.3
+  calibration:
+    plant:
+      a: 2.8215
+      b: -0.7122
+      base_rate: 0.5687
+      n: 677
 - name: laptop
   type: tiny
   model: laptop.onnx
@@ -143,6 +257,12 @@ detectors:
   - laptop
   cost_s: 0.001961
   threshold: 0.3
+  calibration:
+    laptop:
+      a: 3.1595
+      b: -1.0681
+      base_rate: 0.3707
+      n: 1009
 - name: general
   type: tiny
   model: general.onnx
@@ -161,3 +281,64 @@ detectors:
   - book
   cost_s: 0.002043
   threshold: 0.3
+  calibration:
+    ball:
+      a: 3.7932
+      b: 1.503
+      base_rate: 0.4982
+      n: 548
+    bottle:
+      a: 3.1745
+      b: 1.6206
+      base_rate: 0.6477
+      n: 474
+    mug:
+      a: 3.2752
+      b: 1.7932
+      base_rate: 0.5323
+      n: 387
+    bowl:
+      a: 2.8478
+      b: 0.3066
+      base_rate: 0.2989
+      n: 716
+    banana:
+      a: 2.2921
+      b: 1.9438
+      base_rate: 0.6396
+      n: 111
+    apple:
+      a: 3.2117
+      b: 1.4898
+      base_rate: 0.3895
+      n: 190
+    chair:
+      a: 2.3047
+      b: 1.1841
+      base_rate: 0.6172
+      n: 734
+    plant:
+      a: 2.9004
+      b: 0.7112
+      base_rate: 0.6571
+      n: 560
+    table:
+      a: 1.9456
+      b: 1.9098
+      base_rate: 0.7608
+      n: 924
+    laptop:
+      a: 3.6346
+      b: 0.5167
+      base_rate: 0.4375
+      n: 800
+    backpack:
+      a: 2.7828
+      b: 0.9335
+      base_rate: 0.5647
+      n: 719
+    book:
+      a: 3.252
+      b: 0.5687
+      base_rate: 0.4836
+      n: 701

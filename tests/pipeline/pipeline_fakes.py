@@ -159,7 +159,8 @@ class SeeingMap(FakeMap):
         x, y = frame.base_pose.translation[:2]
         for o in self.world.objects:
             if o.class_name in mapped_classes and math.hypot(o.position[0] - x, o.position[1] - y) < 3.0:
-                self.seen[o.id] = WorldObject(f"obj_{o.id}", o.class_name, o.position, o.size)
+                n = self.seen[o.id].detections + 1 if o.id in self.seen else 1  # frames that saw it
+                self.seen[o.id] = WorldObject(f"obj_{o.id}", o.class_name, o.position, o.size, detections=n)
         if len(self.guesses) > 1 and math.hypot(self.guess[0] - x, self.guess[1] - y) < 1.8:
             self.guesses.pop(0)
 

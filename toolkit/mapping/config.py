@@ -29,9 +29,23 @@ class MapConfig:
     # negative evidence
     p_detect: float = 0.85  # probability a visible object of a mapped class is detected
     min_pixels: float = 8.0  # an object smaller than this on the image is not expected to be seen
+    full_pixels: float = 20.0  # ... and expected with p_detect only from this apparent size (pixels) up
     image_margin: int = 4  # pixels: the projected centre must be this far inside the image
     occlusion_tolerance: float = 0.12  # metres the depth may fall short of the object's front
+    # ... for points in a container's slot: its walls stand right in front of them, so a wall a few
+    # centimetres nearer than the point already hides it (with 0.12 the floor behind the front wall
+    # counted as seen from 3 m, where a ball in the box shows no pixel)
+    slot_occlusion_tolerance: float = 0.03
     refute_threshold: float = 0.05  # drop a hypothesis once the chance it escaped detection is below this
+    # existence of seen objects: log-odds from calibrated detections (+) and visible misses (-)
+    exist_threshold: float = 0.5  # a landmark is a seen object of the worlds while P(real) is at least this
+    exist_floor: float = 0.1  # ... a hypothesis (to look at) between this and exist_threshold; refuted below
+    # P(a detection of class c in a frame that sees a spot with no c there): false positives repeat at the
+    # same spot (the ball detector fired on one crackers box in about a fifth of the views), so a detection
+    # is worth log(p_detect / false_detection_rate) beside its score's evidence, a miss
+    # log((1 - p_detect v) / (1 - false_detection_rate v))
+    false_detection_rate: float = 0.3
+    exist_clamp: float = 6.0  # |log-odds| bound, so a refuted landmark can come back after a few good views
     # hypotheses from language
     hypothesis_sigma_xy: float = 0.75  # spread of a hypothesized object placed in unexplored space
     hypothesis_sigma_z: float = 0.10
@@ -67,6 +81,10 @@ class MapConfig:
             raise ConfigError(f"map config: p_detect must be in (0, 1), got {self.p_detect}")
         if not (0.0 < self.gate_probability < 1.0):
             raise ConfigError(f"map config: gate_probability must be in (0, 1), got {self.gate_probability}")
+        if not (0.0 < self.false_detection_rate < self.p_detect):
+            raise ConfigError("map config: false_detection_rate must be in (0, p_detect)")
+        if not (0.0 < self.exist_floor <= self.exist_threshold < 1.0) or self.exist_clamp <= 0:
+            raise ConfigError("map config: need 0 < exist_floor <= exist_threshold < 1 and a positive exist_clamp")
         if self.keyframe_stride < 1 or self.keyframe_capacity < 2:
             raise ConfigError("map config: keyframe_stride must be >= 1 and keyframe_capacity >= 2")
 

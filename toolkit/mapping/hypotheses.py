@@ -28,7 +28,8 @@ SIDE_OFFSET = 0.6  # metres between a subject and its reference for near / left_
 def seen_relations(layer) -> list[tuple[int, str, int]]:
     cache = getattr(layer, "_rel_cache", None)
     if cache is None or cache[0] != layer.version:
-        rels = geometric_relations(layer.mean, layer.sizes(), layer.classes())
+        kept = layer.kept()
+        rels = [r for r in geometric_relations(layer.mean, layer.sizes(), layer.classes()) if kept[r[0]] and kept[r[2]]]
         layer._rel_cache = cache = (layer.version, rels)
     return cache[1]
 
@@ -36,13 +37,14 @@ def seen_relations(layer) -> list[tuple[int, str, int]]:
 def satisfied(p: Particle, ann: Annotation) -> bool:
     lay = p.layer
     classes = lay.classes()
+    real = lay.kept()  # an uncertain landmark stands for its annotation like a hypothesis does
     s = CLASS_NAMES.index(ann.subject)
     if ann.kind == "exists":
-        return bool(np.any(classes == s)) or any(q.cls == s for q in p.predicted)
+        return bool(np.any((classes == s) & real)) or any(q.cls == s for q in p.predicted)
     r = CLASS_NAMES.index(ann.reference)
     for q in p.predicted:
         if q.cls == s and q.relation == ann.relation and q.parent is not None:
-            if q.parent[0] == "L" and classes[q.parent[1]] == r:
+            if q.parent[0] == "L" and classes[q.parent[1]] == r and real[q.parent[1]]:
                 return True
             if q.parent[0] == "P":
                 par = p.find(q.parent[1])
@@ -63,11 +65,13 @@ def satisfied_by_seen(layer, ann: Annotation) -> bool:
 
 def _satisfied_by_seen(layer, ann: Annotation) -> bool:
     classes = layer.classes()
+    real = layer.existing()  # believed objects only: an uncertain one does not end the search
     s = CLASS_NAMES.index(ann.subject)
     if ann.kind == "exists":
-        return bool(np.any(classes == s))
+        return bool(np.any((classes == s) & real))
     r = CLASS_NAMES.index(ann.reference)
-    return any(rel == ann.relation and classes[a] == s and classes[b] == r for a, rel, b in seen_relations(layer))
+    return any(rel == ann.relation and classes[a] == s and classes[b] == r and real[a] and real[b]
+               for a, rel, b in seen_relations(layer))
 
 
 def prune(p: Particle, annotations) -> int:
@@ -113,7 +117,7 @@ def _sample(p: Particle, ann: Annotation, grid: ExploredGrid, cfg: MapConfig, rn
     cands: list[tuple] = []
     weights: list[float] = []
     classes = lay.classes()
-    for j in np.nonzero(classes == r)[0]:
+    for j in np.nonzero((classes == r) & lay.kept())[0]:
         cands.append(("L", int(j)))
         weights.append(math.exp(lay.slot_logmiss[j, s]) if slot_rel else 1.0)
     for q in p.predicted:

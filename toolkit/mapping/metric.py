@@ -19,11 +19,20 @@ import numpy as np
 from gtsam.symbol_shorthand import L, X
 
 from ..classes import BY_NAME, CLASS_NAMES
+from ..perception.calibrate import logit
 from .config import MapConfig
 from .geometry import bearing_range, between, compose
 
 NUM_CLASSES = len(CLASS_NAMES)
 CLASS_SIZES = np.array([BY_NAME[c].size for c in CLASS_NAMES], dtype=float)
+
+
+def detection_confidence(o) -> tuple[float, float]:
+    """(P(real), evidence) of an observation: its detector's calibration, else the score read as P."""
+    d = o.detection
+    p = d.p_true if d is not None and d.p_true is not None else min(max(float(o.score), 0.0), 1.0)
+    ev = d.evidence if d is not None and d.evidence is not None else logit(p)
+    return float(p), float(ev)
 
 
 class FrameObservations:
@@ -44,6 +53,10 @@ class FrameObservations:
         self.r_map = np.array([o.covariance for o in obs], dtype=float).reshape(k, 3, 3)
         self.cls = np.array([CLASS_NAMES.index(o.class_name) for o in obs], dtype=int)
         self.score = np.array([min(max(float(o.score), 0.0), 1.0) for o in obs])
+        # calibrated P(real) and the log-likelihood ratio of one more detection (perception/calibrate.py)
+        conf = [detection_confidence(o) for o in obs]
+        self.p_true = np.array([c[0] for c in conf]).reshape(k)
+        self.evidence = np.array([c[1] for c in conf]).reshape(k)
         self.extent = np.array([o.extent for o in obs], dtype=float).reshape(k, 3)
         # a lifted centroid from one partial view is off by a fraction of the object's size, whatever
         # its depth noise says: inflate the covariance so re-observations stay inside the gate
@@ -72,6 +85,7 @@ class MetricLayer:
         self.extent = np.zeros((0, 3))
         self.n_obs = np.zeros(0, dtype=int)
         self.slot_logmiss = np.zeros((0, NUM_CLASSES))  # log P(an object in its slot escaped detection)
+        self.exist = np.zeros(0)  # log-odds that each landmark is a real object (detections vs misses)
         self.version = 0
         self.updates = 0  # iSAM2 updates applied (for benchmarks)
 
@@ -84,7 +98,7 @@ class MetricLayer:
         new.node_odom = list(self.node_odom)
         new.live = self.live
         new.last_est = self.last_est.copy()
-        for name in ("mean", "cov", "alpha", "extent", "n_obs", "slot_logmiss"):
+        for name in ("mean", "cov", "alpha", "extent", "n_obs", "slot_logmiss", "exist"):
             setattr(new, name, getattr(self, name).copy())
         new.version = self.version
         new.updates = 0
@@ -100,6 +114,22 @@ class MetricLayer:
         if c is None or c[0] != self.version:
             self._classes = c = (self.version, np.argmax(self.alpha, axis=1) if self.size else np.zeros(0, dtype=int))
         return c[1]
+
+    def existing(self) -> np.ndarray:
+        """Landmarks believed real (existence at least ``exist_threshold``): the worlds' seen objects."""
+        return self.exist >= logit(self.cfg.exist_threshold)
+
+    def kept(self) -> np.ndarray:
+        """Landmarks not refuted (existence at least ``exist_floor``): believed ones, and uncertain ones
+        the worlds hold as hypotheses (worth a closer look)."""
+        return self.exist >= logit(self.cfg.exist_floor)
+
+    def add_existence(self, rows: np.ndarray, delta: np.ndarray) -> None:
+        """Add log-odds evidence to landmarks ``rows``; the version moves when one crosses the threshold."""
+        before = (self.existing(), self.kept())
+        self.exist[rows] = np.clip(self.exist[rows] + delta, -self.cfg.exist_clamp, self.cfg.exist_clamp)
+        if not (np.array_equal(before[0], self.existing()) and np.array_equal(before[1], self.kept())):
+            self.version += 1
 
     def sizes(self) -> np.ndarray:
         """Per-landmark size: the larger of the mean lifted extent and the class's default size.
@@ -190,6 +220,9 @@ class MetricLayer:
             rb = fo.r_base[k]
             if e[1] == "L":
                 j = int(e[2])
+                # detected again: the detection itself (p_detect vs the spot's false-detection rate) and its score
+                gain = math.log(self.cfg.p_detect / self.cfg.false_detection_rate) + fo.evidence[k]
+                self.exist[j] = float(np.clip(self.exist[j] + gain, -self.cfg.exist_clamp, self.cfg.exist_clamp))
             else:
                 j = self._new_landmark(fo, k, pose, c, s, values, graph, e)
             b, r, cov_br = bearing_range(zb, rb[:2, :2])
@@ -229,6 +262,7 @@ class MetricLayer:
         self.extent = np.vstack([self.extent, fo.extent[k : k + 1]])
         self.n_obs = np.append(self.n_obs, 0)
         self.slot_logmiss = np.vstack([self.slot_logmiss, np.zeros((1, NUM_CLASSES))])
+        self.exist = np.append(self.exist, np.clip(logit(fo.p_true[k]), -self.cfg.exist_clamp, self.cfg.exist_clamp))
         return j
 
     def _semantic_update(self, j: int, fo: FrameObservations, k: int) -> None:

@@ -190,16 +190,20 @@ class SemanticMap:
     def _seen_world(lay: MetricLayer) -> tuple[tuple[WorldObject, ...], tuple[WorldRelation, ...]]:
         """The seen objects and their relations of one layer (cached: particles share layers)."""
         cache = getattr(lay, "_world_cache", None)
-        if cache is not None and cache[0] == lay.version:
+        key = (lay.version, lay.exist.tobytes())  # existence moves without a new version
+        if cache is not None and cache[0] == key:
             return cache[1], cache[2]
         classes = lay.classes()
+        real = lay.existing()
         objs = []
-        for j in range(lay.size):
+        for j in np.nonzero(lay.kept())[0]:  # uncertain landmarks are hypotheses: worth a closer look
             a = lay.alpha[j]
             objs.append(WorldObject(f"obj{j}", CLASS_NAMES[classes[j]], tuple(float(v) for v in lay.mean[j]),
-                                    tuple(float(v) for v in lay.sizes()[j]), 0.0, False, float(a[classes[j]] / a.sum())))
+                                    tuple(float(v) for v in lay.sizes()[j]), 0.0, not bool(real[j]),
+                                    float(a[classes[j]] / a.sum()), float(1.0 / (1.0 + math.exp(-lay.exist[j]))),
+                                    int(lay.n_obs[j])))
         rels = tuple(WorldRelation(f"obj{a}", r, f"obj{b}") for a, r, b in hyp.seen_relations(lay))
-        lay._world_cache = (lay.version, tuple(objs), rels)
+        lay._world_cache = (key, tuple(objs), rels)
         return lay._world_cache[1], rels
 
     def best(self) -> WorldHypothesis:
@@ -325,7 +329,7 @@ class SemanticMap:
         for k in range(fo.k):
             ll = np.where(used_l, -np.inf, loglik[k])
             lh = np.where(used_h, -np.inf, hl[k])
-            log_clutter = math.log(cfg.clutter_rate * cfg.new_object_density * max(1.0 - fo.score[k], 1e-3))
+            log_clutter = math.log(cfg.clutter_rate * cfg.new_object_density * max(1.0 - fo.p_true[k], 1e-3))
             terms = np.concatenate([ll, lh, [log_new, log_clutter]])
             eta = logsumexp(terms)
             log_w += eta
@@ -375,9 +379,13 @@ class SemanticMap:
         cand = np.isin(classes, mapped_idx) & ~hit
         cand[len(cand) - sum(1 for e in entries if e[1] != "L"):] = False  # landmarks born this frame
         if cand.any():
-            lm = float(np.sum(self._expected_log_miss(view.visibility(pts[cand], half[cand]))))
+            vis = view.visibility(pts[cand], half[cand])
+            miss = self._expected_log_miss(vis)
+            lm = float(np.sum(miss))
             for i in members:
                 self.particles[i].log_w += lm
+            # a miss where a real object would have been detected: evidence it is not real
+            lay.add_existence(np.nonzero(cand)[0], miss - np.log1p(-self.config.false_detection_rate * vis))
         # slots (inside a container, on a support): would an object there have been seen?
         slot_ok = np.array([CLASS_NAMES[c] in CONTAINERS or CLASS_NAMES[c] in SUPPORTS for c in classes])
         if slot_ok.any():
@@ -386,10 +394,18 @@ class SemanticMap:
             inside = np.array([CLASS_NAMES[c] in CONTAINERS for c in classes[slot_ok]])
             sp[:, 2] = np.where(inside, sp[:, 2] - ext[:, 2] / 2 + 0.08, sp[:, 2] + ext[:, 2] / 2 + 0.06)
             grid = slot_points(sp, ext[:, :2])
-            vis = view.visibility(grid.reshape(-1, 3), 0.06).reshape(len(sp), -1).mean(axis=1)
+            tol = np.repeat(np.where(inside, self.config.slot_occlusion_tolerance, self.config.occlusion_tolerance), grid.shape[1])
+            vis = view.visibility(grid.reshape(-1, 3), 0.06, tolerance=tol).reshape(len(sp), -1).mean(axis=1)
             miss = self._expected_log_miss(vis)
             rows = np.nonzero(slot_ok)[0]
-            lay.slot_logmiss[np.ix_(rows, mapped_idx)] += miss[:, None]
+            upd = np.broadcast_to(miss[:, None], (len(rows), len(mapped_idx))).copy()
+            # a detection of class c inside the slot this frame: c did not escape detection there
+            for k in range(fo.k):
+                col = np.nonzero(mapped_idx == fo.cls[k])[0]
+                if len(col):
+                    d = np.abs(fo.z_map[k, :2][None] - pts[rows, :2])
+                    upd[np.all(d <= ext[:, :2] / 2, axis=1), col[0]] = 0.0
+            lay.slot_logmiss[np.ix_(rows, mapped_idx)] += upd
 
     def _hypothesis_negative_evidence(self, fo, view: View, mapped_idx, infos: list[dict]) -> None:
         """Hypotheses of mapped classes that should have been seen and were not: one visibility call
@@ -415,7 +431,11 @@ class SemanticMap:
         half = np.array([max(min(q.size[:2]), 0.05) / 2 for q in preds])
         spreads = np.array([q.spread if q.spread is not None else (0.0, 0.0) for q in preds], dtype=float)
         grid = slot_points(pts, spreads)  # a hypothesis inside a box may be anywhere on its floor
-        vis = view.visibility(grid.reshape(-1, 3), np.repeat(half, grid.shape[1])).reshape(len(preds), -1).mean(axis=1)
+        cfg = self.config
+        tol = np.array([cfg.slot_occlusion_tolerance if q.relation == "inside" and q.spread is not None else cfg.occlusion_tolerance
+                        for q in preds])
+        vis = view.visibility(grid.reshape(-1, 3), np.repeat(half, grid.shape[1]),
+                              tolerance=np.repeat(tol, grid.shape[1])).reshape(len(preds), -1).mean(axis=1)
         miss = self._expected_log_miss(vis)
         thr = math.log(self.config.refute_threshold)
         refuted = []

@@ -27,12 +27,14 @@ class View:
             self.depth = None  # depth not aligned to these intrinsics: no occlusion reasoning
         self.cfg = cfg
 
-    def visibility(self, pts: np.ndarray, half: np.ndarray | float, *, min_pixels: float | None = None) -> np.ndarray:
+    def visibility(self, pts: np.ndarray, half: np.ndarray | float, *, min_pixels: float | None = None,
+                   tolerance: np.ndarray | float | None = None) -> np.ndarray:
         """For (N, 3) map points with radius ``half``: in [0, 1], how surely the camera saw each one.
 
         Zero outside the frustum or range, when too small on the image, or occluded (the depth image
         is closer than the point's front by more than the tolerance); falls off over the last fifth
-        of the sensing range, where detectors miss small objects.
+        of the sensing range, and linearly from ``full_pixels`` down to ``min_pixels`` of apparent
+        size, where detectors miss small objects.
         """
         pts = np.asarray(pts, dtype=float).reshape(-1, 3)
         n = len(pts)
@@ -53,8 +55,9 @@ class View:
         r = cfg.sensing_range
         ok &= rng <= r
         mp = cfg.min_pixels if min_pixels is None else min_pixels
+        size_px = self.fx * 2.0 * half / zs
         if mp > 0:
-            ok &= self.fx * 2.0 * half / zs >= mp
+            ok &= size_px >= mp
         idx = np.nonzero(ok)[0]
         if len(idx) and self.depth is not None:
             ui = np.clip(u[idx].astype(int), 1, self.w - 2)
@@ -63,9 +66,12 @@ class View:
             patch = np.stack([self.depth[vi + dv, ui + du] for dv in (-1, 0, 1) for du in (-1, 0, 1)], axis=1)
             patch = np.where(patch > 0, patch, np.inf)  # no return: nothing in front
             d = np.median(patch, axis=1)
-            occluded = d < z[idx] - half[idx] - cfg.occlusion_tolerance
+            tol = np.broadcast_to(np.asarray(cfg.occlusion_tolerance if tolerance is None else tolerance, dtype=float), (n,))
+            occluded = d < z[idx] - half[idx] - tol[idx]
             idx = idx[~occluded]
         out[idx] = np.clip((r - rng[idx]) / (0.2 * r), 0.0, 1.0)
+        if mp > 0 and cfg.full_pixels > mp:  # small on the image: a detector finds it less surely
+            out[idx] *= np.clip((size_px[idx] - mp) / (cfg.full_pixels - mp), 0.0, 1.0)
         return out
 
 

@@ -102,6 +102,9 @@ class DetectorBank:
             e = dict(old.get(det.name, {}))
             e["name"] = det.name
             e["cost_s"] = round(float(det.cost_s), 6)
+            cal = getattr(det, "calibration", None)
+            if cal:
+                e["calibration"] = {c: v.to_json() for c, v in cal.items()}
             entries.append(e)
         d["detectors"] = entries
         write_text_atomic(path, yaml.safe_dump(d, sort_keys=False, width=120))
@@ -148,6 +151,19 @@ class DetectorBank:
             self._pool = None
 
 
+def _calibrations(d, classes, at: str) -> dict:
+    from .calibrate import Calibration
+
+    if d is None:
+        return {}
+    if not isinstance(d, dict):
+        raise PerceptionError(f"{at}: 'calibration' must map class names to {{a, b, base_rate}}")
+    bad = sorted(set(d) - set(classes))
+    if bad:
+        raise PerceptionError(f"{at}: calibration for classes {bad} the detector does not cover")
+    return {c: Calibration.from_json(v, f"{at}: calibration.{c}") for c, v in d.items()}
+
+
 def _make_detector(e, i: int, base: Path, where: str) -> Detector:
     at = f"{where}: detectors[{i}]"
     if not isinstance(e, dict):
@@ -168,7 +184,8 @@ def _make_detector(e, i: int, base: Path, where: str) -> Detector:
         bad = [c for c in classes if c not in BY_NAME]
         if bad:
             raise PerceptionError(f"{at}: unknown classes {bad}; classes are {', '.join(BY_NAME)}")
-        return TinyDetector(e["name"], model, classes, float(cost), threshold=float(e.get("threshold", 0.3)))
+        return TinyDetector(e["name"], model, classes, float(cost), threshold=float(e.get("threshold", 0.3)),
+                            calibration=_calibrations(e.get("calibration"), classes, at))
     if kind == "yolov8":
         cmap = e.get("class_map")
         if cmap is not None and not isinstance(cmap, dict):

@@ -16,6 +16,9 @@ import numpy as np
 
 from ..errors import PerceptionError
 from ..messages import Detection
+from .calibrate import IDENTITY
+
+BORDER_PX = 2.0  # a box this close to the image border is of a truncated object
 
 
 def check_rgb(rgb: np.ndarray, who: str) -> np.ndarray:
@@ -100,10 +103,12 @@ class TinyDetector(OnnxSessionDetector):
     """One of the bank's own networks (``toolkit.perception.model``), single- or multi-class."""
 
     def __init__(self, name: str, model_path: str | Path, classes: Sequence[str], cost_s: float = 0.0,
-                 threads: int = 1, threshold: float = 0.3, max_detections: int = 30) -> None:
+                 threads: int = 1, threshold: float = 0.3, max_detections: int = 30,
+                 calibration: dict | None = None) -> None:
         super().__init__(name, model_path, classes, cost_s, threads)
         self.threshold = float(threshold)
         self.max_detections = int(max_detections)
+        self.calibration = dict(calibration or {})  # class -> calibrate.Calibration
 
     def raw(self, rgb: np.ndarray, threshold: float | None = None) -> list[tuple[int, float, tuple[float, float, float, float]]]:
         """(class index, score, box) for every heat peak above ``threshold``, in image pixels."""
@@ -127,5 +132,14 @@ class TinyDetector(OnnxSessionDetector):
         return dets
 
     def detect(self, rgb: np.ndarray, depth: np.ndarray | None = None) -> list[Detection]:
-        return [Detection(self.classes[c], box, score, self.name) for c, score, box in self.raw(rgb)
-                if c < len(self.classes)]
+        out = []
+        h, w = np.asarray(rgb).shape[:2]
+        for c, score, box in self.raw(rgb):
+            if c >= len(self.classes):
+                continue
+            cal = self.calibration.get(self.classes[c], IDENTITY)
+            ev = cal.evidence(score)
+            if box[0] <= BORDER_PX or box[1] <= BORDER_PX or box[2] >= w - BORDER_PX or box[3] >= h - BORDER_PX:
+                ev = max(ev, 0.0)  # cut by the image border: a low score says "truncated", not "not there"
+            out.append(Detection(self.classes[c], box, score, self.name, cal.p_true(score), ev))
+        return out

@@ -15,9 +15,11 @@ import numpy as np
 from ..classes import CLASS_NAMES
 from ..messages import Detection, Frame
 from ..transforms import Transform
+from .calibrate import IDENTITY, Calibration, fit
 
 MIN_EVAL_PIXELS = 16 * 16
 EVAL_THRESHOLD = 0.05  # detections kept for the precision-recall curve
+CALIBRATION_IOU = 0.2  # a detection overlapping an object of its class this much is "real" for calibration
 
 
 def iou(a, b) -> float:
@@ -43,6 +45,7 @@ class ClassScore:
     recall: float
     count: int  # ground-truth objects counted (>= 256 visible pixels)
     detections: int
+    calibration: Calibration = IDENTITY  # P(real | score) at the operating threshold (calibrate.py)
 
     def to_json(self) -> dict:
         return {"ap50": round(self.ap50, 4), "recall": round(self.recall, 4), "count": self.count,
@@ -57,10 +60,14 @@ def score_class(dets_per_image: list[list[tuple[float, tuple]]], gts_per_image: 
     n_gt = 0
     n_det = 0
     found_at_op = 0
+    real = []  # (score, on a real object of the class) for the calibration
     for dets, gts in zip(dets_per_image, gts_per_image):
         n_gt += sum(1 for _, c in gts if c)
         used = [False] * len(gts)
         for score, box in sorted(dets, key=lambda d: -d[0]):
+            # the map's question is "is an object of this class there?", not "is the box right?": a loose
+            # box, a second box on one object or a box on a small (ignored) one all count as real
+            real.append((score, int(any(iou(box, g) >= CALIBRATION_IOU for g, _ in gts))))
             best, bj = 0.0, -1
             for j, (g, counted) in enumerate(gts):
                 if used[j] and counted:
@@ -79,13 +86,14 @@ def score_class(dets_per_image: list[list[tuple[float, tuple]]], gts_per_image: 
                 records.append((score, 0))
             n_det += 1
     if n_gt == 0:
-        return ClassScore(float("nan"), float("nan"), 0, n_det)
+        return ClassScore(float("nan"), float("nan"), 0, n_det, fit(real, recall_threshold))
     records.sort(key=lambda r: -r[0])
     tp = np.cumsum([r[1] for r in records]) if records else np.zeros(0)
     fp = np.cumsum([1 - r[1] for r in records]) if records else np.zeros(0)
     rec = tp / n_gt
     prec = tp / np.maximum(tp + fp, 1e-9)
-    return ClassScore(voc_ap(rec, prec) if len(records) else 0.0, found_at_op / n_gt, n_gt, n_det)
+    return ClassScore(voc_ap(rec, prec) if len(records) else 0.0, found_at_op / n_gt, n_gt, n_det,
+                      fit(real, recall_threshold))
 
 
 def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool = False) -> dict:

@@ -25,9 +25,11 @@ def evaluate_bank(bank, data, *, quiet: bool = False, route: bool = True) -> dic
         if name is None:
             continue
         s = two_d[name][c]
-        per_class[c] = {"detector": name, "ap50": _num(s.ap50), "recall": _num(s.recall), "count": s.count}
+        per_class[c] = {"detector": name, "ap50": _num(s.ap50), "recall": _num(s.recall), "count": s.count,
+                        "calibration": s.calibration.to_json()}
     scored = [v["ap50"] for v in per_class.values() if v["ap50"] is not None]
-    general = {n: {c: {"ap50": _num(s.ap50), "recall": _num(s.recall), "count": s.count} for c, s in d.items()}
+    general = {n: {c: {"ap50": _num(s.ap50), "recall": _num(s.recall), "count": s.count,
+                       "calibration": s.calibration.to_json()} for c, s in d.items()}
                for n, d in two_d.items() if len(d) > 1}
     lifter = Lifter()
     return {
@@ -75,7 +77,17 @@ def format_table(r: dict) -> str:
 
 
 def record_metrics(bank, r: dict) -> None:
-    """Write each tiny detector's evaluation into its metadata JSON beside the ONNX file."""
+    """Write each tiny detector's evaluation into its metadata JSON beside the ONNX file, and its score
+    calibrations (calibrate.py) into the bank config, where the pipeline reads them."""
+    from .calibrate import Calibration
+
+    for det in bank.detectors:
+        if not isinstance(det, TinyDetector):
+            continue
+        src = r["multi_class"].get(det.name) or {c: r["classes"][c] for c in det.classes if c in r["classes"]}
+        det.calibration = {c: Calibration.from_json(v["calibration"], f"evaluation of {det.name}/{c}")
+                           for c, v in src.items() if v.get("calibration")}
+    bank.save()
     for det in bank.detectors:
         if not isinstance(det, TinyDetector):
             continue
@@ -84,9 +96,9 @@ def record_metrics(bank, r: dict) -> None:
             continue
         meta = json.loads(meta_path.read_text())
         if det.name in r["multi_class"]:
-            metrics = r["multi_class"][det.name]
+            metrics = {c: {k: v for k, v in m.items() if k != "calibration"} for c, m in r["multi_class"][det.name].items()}
         else:
-            metrics = {c: {k: v for k, v in r["classes"][c].items() if k != "detector"} for c in det.classes
+            metrics = {c: {k: v for k, v in r["classes"][c].items() if k not in ("detector", "calibration")} for c in det.classes
                        if c in r["classes"]}
         meta["metrics"] = {"data": r["data"], "per_class": metrics}
         write_json_atomic(meta_path, meta)

@@ -39,6 +39,8 @@ TARGET_TOLERANCE_M = 0.5
 FIRST_COMMAND = "retrieve the ball inside the box"
 CONFIRM_TRIES = 3  # arrivals at a seen target that the frame does not show before the place is discounted
 CONFIRM_RADIUS_M = 0.5
+CONFIRM_EXISTENCE = 0.8  # the arm goes only for a target the map believes real this surely,
+CONFIRM_DETECTIONS = 3  # detected in at least this many frames (one strong false positive is not enough)
 LOOK_RAD = (0.0, 0.3, -0.3)
 MAX_LOOKS = 6  # cycles spent looking at one hypothesized target before its place is discounted
 
@@ -74,10 +76,13 @@ def _turned_by(motion) -> float:
 
 def _confirmed(res, frame, robot, best) -> bool:
     """Does this frame hold a detection of the chosen target (same class, lifted within
-    ``CONFIRM_RADIUS_M`` of it)? Observations are in the frame's pose; the target is in the map's."""
+    ``CONFIRM_RADIUS_M`` of it), and does the map believe the target real (existence at least
+    ``CONFIRM_EXISTENCE``, from at least ``CONFIRM_DETECTIONS`` frames)? Observations are in the frame's pose; the target is in the map's."""
     if best is None:
         return False
     t = best.target
+    if t.existence < CONFIRM_EXISTENCE or t.detections < CONFIRM_DETECTIONS:
+        return False
     corr = robot @ frame.base_pose.inverse()
     for o in res.observations:
         if o.class_name != t.class_name:

@@ -1,0 +1,80 @@
+"""Existence of seen objects: calibrated detections raise it, visible misses lower it, and a landmark
+below the threshold leaves the worlds (so language hypotheses take its place)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from toolkit.messages import Annotation, Detection
+from toolkit.mapping import MapConfig, SemanticMap
+
+from maphelpers import make_frame, make_obs
+
+
+def _map(**cfg):
+    return SemanticMap(MapConfig(particles=1, bounds=(-5, -5, 5, 5), **cfg), np.random.default_rng(0))
+
+
+def _calibrated(score, p_true, evidence, p=(2.0, 0.0, 0.1)):
+    o = make_obs("ball", p, score=score)
+    det = Detection("ball", (150, 110, 170, 130), score, "ball", p_true, evidence)
+    return o.__class__(**{**o.__dict__, "detection": det})
+
+
+def _balls(m):
+    return [o for o in m.best().objects if o.class_name == "ball" and not o.is_predicted]
+
+
+def test_a_strong_detection_is_an_object_and_visible_misses_remove_it():
+    m = _map()
+    m.observe(make_frame(0, 0, 0, 0), [make_obs("ball", (2.0, 0.0, 0.1), score=0.9)], {"ball"})
+    (b,) = _balls(m)
+    assert b.existence > 0.85
+    m.observe(make_frame(0, 0, 0, 10**8), [], {"ball"})  # in view, not detected
+    assert 0.5 < _balls(m)[0].existence < b.existence
+    m.observe(make_frame(0, 0, 0, 2 * 10**8), [], {"ball"})
+    assert _balls(m) == []
+
+
+def test_misses_count_only_for_classes_whose_detectors_ran():
+    m = _map()
+    m.observe(make_frame(0, 0, 0, 0), [make_obs("ball", (2.0, 0.0, 0.1), score=0.9)], {"ball"})
+    for t in range(1, 5):
+        m.observe(make_frame(0, 0, 0, t * 10**8), [], {"box"})
+    assert len(_balls(m)) == 1
+
+
+def test_detections_scoring_like_false_positives_never_make_an_object():
+    m = _map()
+    m.annotate([Annotation("exists", "ball")])
+    m.observe(make_frame(0, 0, 0, 0), [_calibrated(0.38, 0.3, -2.5)], {"ball"})
+    # uncertain (P(real) 0.3): not a seen object, but a hypothesis worth a closer look
+    q = m.best().object("obj0")
+    assert q.class_name == "ball" and q.is_predicted and q.existence == pytest.approx(0.3, abs=1e-6)
+    for t in range(1, 4):  # the detector keeps firing, but at scores its false positives have
+        m.observe(make_frame(0, 0, 0, t * 10**8), [_calibrated(0.38, 0.3, -2.5)], {"ball"})
+    assert _balls(m) == []
+    lay = m.particles[0].layer
+    assert lay.size == 1 and lay.exist[0] < -3  # the landmark is kept (it can come back), not believed
+    assert any(q.class_name == "ball" for q in m.best().objects if q.is_predicted)  # still searched for
+    for t in range(4, 8):  # good views of a real ball there bring it back
+        m.observe(make_frame(0, 0, 0, t * 10**8), [_calibrated(0.9, 0.97, 2.0)], {"ball"})
+    (b,) = _balls(m)
+    assert b.existence > 0.8
+    assert not any(q.class_name == "ball" for q in m.best().objects if q.is_predicted)
+
+
+def test_a_refuted_container_no_longer_satisfies_a_relation():
+    m = _map()
+    m.annotate([Annotation("relation", "ball", "inside", "box")])
+    box = make_obs("box", (2.0, 0.0, 0.2), score=0.9, extent=(0.5, 0.4, 0.4))
+    ball = make_obs("ball", (2.0, 0.0, 0.15), score=0.9)
+    m.observe(make_frame(0, 0, 0, 0), [box, ball], {"ball", "box"})
+    rels = m.best().relations
+    assert any(r.relation == "inside" for r in rels)
+    for t in range(1, 4):  # the box is seen, the ball never again
+        m.observe(make_frame(0, 0, 0, t * 10**8), [make_obs("box", (2.0, 0.0, 0.2), score=0.9, extent=(0.5, 0.4, 0.4))],
+                  {"ball", "box"})
+    w = m.best()
+    assert not any(r.relation == "inside" and not w.object(r.subject).is_predicted for r in w.relations)
