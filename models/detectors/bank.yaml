@@ -12,10 +12,10 @@ detectors:
   threshold: 0.3
   calibration:
     ball:
-      a: 2.092
-      b: 0.2444
-      base_rate: 0.7308
-      n: 483
+      a: 2.3628
+      b: 0.2888
+      base_rate: 0.7484
+      n: 473
 - name: box
   type: tiny
   model: box.onnx
@@ -116,10 +116,10 @@ detectors:
   threshold: 0.3
   calibration:
     chair:
-      a: 1.7398
-      b: 0.9491
-      base_rate: 0.6821
-      n: 1101
+      a: 1.5855
+      b: 0.9488
+      base_rate: 0.7253
+      n: 1103
 - name: table
   type: tiny
   model: table.onnx
@@ -155,10 +155,10 @@ detectors:
   threshold: 0.3
   calibration:
     barrel:
-      a: 2.4483
-      b: -0.2334
-      base_rate: 0.5904
-      n: 857
+      a: 2.3415
+      b: 0.4006
+      base_rate: 0.7283
+      n: 725
 - name: bucket
   type: tiny
   model: bucket.onnx
@@ -207,10 +207,10 @@ detectors:
   threshold: 0.3
   calibration:
     hammer:
-      a: 3.1795
-      b: -0.0932
-      base_rate: 0.4941
-      n: 597
+      a: 2.879
+      b: -0.0626
+      base_rate: 0.5964
+      n: 498
 - name: banana
   type: tiny
   model: banana.onnx
@@ -220,10 +220,10 @@ detectors:
   threshold: 0.3
   calibration:
     banana:
-      a: 1.7707
-      b: 1.283
-      base_rate: 0.8303
-      n: 277
+      a: 1.9662
+      b: 1.5888
+      base_rate: 0.8788
+      n: 264
 - name: apple
   type: tiny
   model: apple.onnx
@@ -233,10 +233,10 @@ detectors:
   threshold: 0.3
   calibration:
     apple:
-      a: 1.9519
-      b: 0.0171
-      base_rate: 0.6061
-      n: 297
+      a: 1.7888
+      b: 0.0139
+      base_rate: 0.6263
+      n: 289
 - name: plant
   type: tiny
   model: plant.onnx
@@ -259,10 +259,10 @@ detectors:
   threshold: 0.3
   calibration:
     laptop:
-      a: 3.1595
-      b: -1.0681
-      base_rate: 0.3707
-      n: 1009
+      a: 2.692
+      b: -0.8545
+      base_rate: 0.5169
+      n: 739
 - name: general
   type: tiny
   model: general.onnx

@@ -78,3 +78,24 @@ def test_a_refuted_container_no_longer_satisfies_a_relation():
                   {"ball", "box"})
     w = m.best()
     assert not any(r.relation == "inside" and not w.object(r.subject).is_predicted for r in w.relations)
+
+
+def test_giving_up_on_a_place_refutes_what_is_uncertain_there_and_resamples_elsewhere():
+    m = SemanticMap(MapConfig(particles=4, bounds=(-5, -5, 5, 5)), np.random.default_rng(0))
+    m.annotate([Annotation("exists", "ball")])
+    # a believed box and an uncertain ball at (2, 0); the ball hypothesis in every world is that landmark
+    box = make_obs("box", (2.4, 0.0, 0.2), score=0.9, extent=(0.5, 0.4, 0.4))
+    m.observe(make_frame(0, 0, 0, 0), [box, _calibrated(0.38, 0.3, -2.5)], {"ball", "box"})
+    assert any(o.class_name == "ball" and o.is_predicted for o in m.best().objects)
+    refuted = m.give_up((2.0, 0.0), radius=0.6)
+    assert refuted >= 1
+    for w in m.hypotheses():
+        balls = [o for o in w.objects if o.class_name == "ball"]
+        # nothing of class ball is in any world near the given-up place any more ...
+        assert all(np.hypot(*(np.asarray(o.position[:2]) - (2.0, 0.0))) > 0.6 for o in balls)
+        # ... but the annotation still is, elsewhere (the ball exists somewhere not yet looked at)
+        assert any(o.is_predicted for o in balls)
+    # the believed box stays a seen object
+    assert any(o.class_name == "box" and not o.is_predicted for o in m.best().objects)
+    assert m.grid.observed[np.linalg.norm(m.grid.centres[:, :2] - (2.0, 0.0), axis=1) <= 0.6].all()
+    assert m.give_up((2.0, 0.0), radius=0.6) == 0  # nothing left to refute there

@@ -107,6 +107,31 @@ class SemanticMap:
                 self.annotations.append(a)
         self._ensure_annotations()
 
+    def give_up(self, xy, radius: float = 0.6) -> int:
+        """The robot looked at ``xy`` (or could not get there) and found nothing it believes: refute the
+        hypotheses within ``radius`` in every particle (and what hangs off them) and the uncertain
+        landmarks there, and count the place as explored, so annotations are hypothesized elsewhere.
+        Believed landmarks stay. Returns how many hypotheses and landmarks were refuted."""
+        xy = np.asarray(xy, dtype=float)[:2]
+        done = 0
+        layers = {id(p.layer): p.layer for p in self.particles}
+        floor = math.log(self.config.exist_floor / (1.0 - self.config.exist_floor))
+        for lay in layers.values():
+            if not lay.size:
+                continue
+            near = np.nonzero((np.linalg.norm(lay.mean[:, :2] - xy, axis=1) <= radius) & lay.kept() & ~lay.existing())[0]
+            if len(near):
+                lay.add_existence(near, np.minimum(floor - 0.5 - lay.exist[near], 0.0))
+                done += len(near)
+        for p in self.particles:
+            for q in [q for q in p.predicted if np.hypot(*(q.mean[:2] - xy)) <= radius]:
+                if p.find(q.id) is not None:
+                    p.remove(q.id)
+                    done += 1
+        self.grid.mark_disc(xy, radius)
+        self._ensure_annotations()
+        return done
+
     def clear_annotations(self) -> None:
         """Forget language hypotheses (a new task); seen objects stay."""
         self.annotations = []

@@ -106,6 +106,13 @@ class ExploredGrid:
         self.observed[seen] = True
         return new
 
+    def mark_disc(self, xy, radius: float) -> int:
+        """Mark the cells within ``radius`` of ``xy`` explored (the robot looked there); return how many were new."""
+        cells = np.linalg.norm(self.centres[:, :2] - np.asarray(xy, dtype=float)[:2], axis=1) <= radius
+        new = int(np.count_nonzero(cells & ~self.observed))
+        self.observed[cells] = True
+        return new
+
     def unexplored_fraction(self) -> float:
         return float(1.0 - self.observed.mean())
 

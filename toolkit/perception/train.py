@@ -61,24 +61,26 @@ class TrainConfig:
     # negatives from the classes it fired on in the training images (``confusers``); each was kept
     # only where its held-out AP50 improved (docs/perception.md).
     overrides: tuple[tuple, ...] = (
-        # ball: 2,400 steps, 55 % hard negatives (half of them crackers boxes: it fired on a crackers box
-        # inside a box in indoor-controlled), 40 % positives; was 1,400 steps, 45 %, four confusers
-        ("ball", 2400, 0.55, 2.0, 8.0, 64, (("close", True), ("positives", 0.4), ("confusers", ("crackers_box",))),),
+        # ball: 3,000 steps, 55 % hard negatives (crackers boxes, cans, mugs, apples: it fired on crackers
+        # boxes and cans inside boxes in the closed loop), 40 % positives; was 2,400 steps, crackers only.
+        # chair, apple, banana, laptop, barrel 3,000 and hammer 3,600 steps (were 1,400 to 2,400): AP50 up
+        # 0.01 to 0.06 on the held-out set (ball 0.926 -> 0.955)
+        ("ball", 3000, 0.55, 2.0, 8.0, 64, (("close", True), ("positives", 0.4), ("confusers", ("crackers_box", "can", "mug", "apple"))),),
         ("box", 500, 0.3, 1.0, 4.0, 30),
         ("crackers_box", 1400, 0.35, 1.0, 4.0, 30, (("close", True), ("confusers", ("ball", "apple", "bottle"))),),
         ("bowl", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("laptop", "book", "ball"))),),
         ("mug", 1800, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("can", "bottle", "book", "bucket"))),),
         ("table", 4500, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("chair", "box"))),),
-        ("chair", 1800, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("table", "barrel", "backpack"))),),
-        ("apple", 1800, 0.4, 2.0, 8.0, 64, (("close", True), ("confusers", ("ball", "crackers_box", "banana"))),),
-        ("hammer", 2400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("banana", "book", "drill"))),),
+        ("chair", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("table", "barrel", "backpack"))),),
+        ("apple", 3000, 0.4, 2.0, 8.0, 64, (("close", True), ("confusers", ("ball", "crackers_box", "banana"))),),
+        ("hammer", 3600, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("banana", "book", "drill"))),),
         ("bottle", 1000, 0.3, 2.0, 8.0, 64),
         ("can", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("ball", "drill", "bottle", "mug"))),),
-        ("banana", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("drill", "hammer", "apple"))),),
-        ("laptop", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("backpack", "chair", "bucket"))),),
+        ("banana", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("drill", "hammer", "apple"))),),
+        ("laptop", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("backpack", "chair", "bucket"))),),
         ("backpack", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("laptop", "chair", "barrel"))),),
         ("drill", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("can", "bottle", "ball"))),),
-        ("barrel", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("plant", "chair", "backpack"))),),
+        ("barrel", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("plant", "chair", "backpack"))),),
     )
 
     def plan(self, name: str, default_steps: int) -> dict:

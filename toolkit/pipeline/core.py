@@ -258,8 +258,12 @@ class Pipeline:
         it, or could not get to its goal: behaviors targeting that place are discounted by
         ``LOOKED_DISCOUNT`` from now on, and goals there avoid ``viewpoint`` (a safety net beside the
         map's own negative evidence, for places the camera cannot see into from where it stood, and for
-        false detections)."""
+        false detections). The map gives the place up (``SemanticMap.give_up``): its hypotheses and
+        uncertain landmarks there are refuted and re-sampled elsewhere."""
         self.looked.append((float(xy[0]), float(xy[1])))
+        give_up = getattr(self.map, "give_up", None)
+        if give_up is not None:
+            give_up(xy, LOOKED_RADIUS_M)
         if viewpoint is not None:
             self.viewpoints.append(((float(xy[0]), float(xy[1])), (float(viewpoint[0]), float(viewpoint[1]))))
 
