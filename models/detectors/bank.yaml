@@ -16,6 +16,12 @@ detectors:
       b: 0.2888
       base_rate: 0.7484
       n: 473
+      size:
+        mu_real: 0.0297
+        sd_real: 0.1054
+        mu_false: 0.0106
+        sd_false: 0.5022
+        n: 439
 - name: box
   type: tiny
   model: box.onnx
@@ -29,6 +35,12 @@ detectors:
       b: -0.6306
       base_rate: 0.5021
       n: 948
+      size:
+        mu_real: 0.3769
+        sd_real: 0.282
+        mu_false: -0.2919
+        sd_false: 0.5072
+        n: 602
 - name: crackers_box
   type: tiny
   model: crackers_box.onnx
@@ -42,6 +54,12 @@ detectors:
       b: -0.6792
       base_rate: 0.6018
       n: 776
+      size:
+        mu_real: 0.9365
+        sd_real: 0.2741
+        mu_false: 0.5857
+        sd_false: 0.5391
+        n: 681
 - name: drill
   type: tiny
   model: drill.onnx
@@ -55,6 +73,12 @@ detectors:
       b: -0.0044
       base_rate: 0.6415
       n: 661
+      size:
+        mu_real: 0.7925
+        sd_real: 0.2648
+        mu_false: 0.5872
+        sd_false: 0.5294
+        n: 596
 - name: mug
   type: tiny
   model: mug.onnx
@@ -68,6 +92,12 @@ detectors:
       b: 0.0855
       base_rate: 0.5451
       n: 543
+      size:
+        mu_real: 0.1384
+        sd_real: 0.202
+        mu_false: 0.2769
+        sd_false: 0.5982
+        n: 505
 - name: bottle
   type: tiny
   model: bottle.onnx
@@ -81,6 +111,12 @@ detectors:
       b: -0.0796
       base_rate: 0.5335
       n: 686
+      size:
+        mu_real: 0.2764
+        sd_real: 0.2185
+        mu_false: 0.4202
+        sd_false: 0.6277
+        n: 630
 - name: bowl
   type: tiny
   model: bowl.onnx
@@ -94,6 +130,12 @@ detectors:
       b: 0.0192
       base_rate: 0.5835
       n: 509
+      size:
+        mu_real: 0.0782
+        sd_real: 0.132
+        mu_false: -0.1085
+        sd_false: 0.5214
+        n: 446
 - name: can
   type: tiny
   model: can.onnx
@@ -107,6 +149,12 @@ detectors:
       b: 0.4506
       base_rate: 0.6514
       n: 416
+      size:
+        mu_real: 0.2618
+        sd_real: 0.1799
+        mu_false: 0.4779
+        sd_false: 0.3792
+        n: 386
 - name: chair
   type: tiny
   model: chair.onnx
@@ -120,6 +168,12 @@ detectors:
       b: 0.9488
       base_rate: 0.7253
       n: 1103
+      size:
+        mu_real: 0.251
+        sd_real: 0.3296
+        mu_false: -0.1463
+        sd_false: 0.569
+        n: 783
 - name: table
   type: tiny
   model: table.onnx
@@ -133,6 +187,12 @@ detectors:
       b: 1.603
       base_rate: 0.8105
       n: 1203
+      size:
+        mu_real: 0.2482
+        sd_real: 0.4678
+        mu_false: -0.0942
+        sd_false: 0.5226
+        n: 785
 - name: cone
   type: tiny
   model: cone.onnx
@@ -146,6 +206,12 @@ detectors:
       b: -0.4648
       base_rate: 0.7217
       n: 575
+      size:
+        mu_real: 0.1875
+        sd_real: 0.1978
+        mu_false: -0.5638
+        sd_false: 0.5389
+        n: 474
 - name: barrel
   type: tiny
   model: barrel.onnx
@@ -159,6 +225,12 @@ detectors:
       b: 0.4006
       base_rate: 0.7283
       n: 725
+      size:
+        mu_real: 0.0015
+        sd_real: 0.1347
+        mu_false: -0.6095
+        sd_false: 0.4228
+        n: 438
 - name: bucket
   type: tiny
   model: bucket.onnx
@@ -172,6 +244,12 @@ detectors:
       b: -0.6465
       base_rate: 0.5508
       n: 777
+      size:
+        mu_real: 0.0377
+        sd_real: 0.1124
+        mu_false: -0.4917
+        sd_false: 0.7224
+        n: 667
 - name: backpack
   type: tiny
   model: backpack.onnx
@@ -185,6 +263,12 @@ detectors:
       b: -0.2161
       base_rate: 0.5545
       n: 871
+      size:
+        mu_real: 0.4384
+        sd_real: 0.2397
+        mu_false: -0.0035
+        sd_false: 0.6349
+        n: 705
 - name: book
   type: tiny
   model: book.onnx
@@ -198,6 +282,12 @@ detectors:
       b: -1.0388
       base_rate: 0.404
       n: 901
+      size:
+        mu_real: 0.4782
+        sd_real: 0.167
+        mu_false: 0.2283
+        sd_false: 0.4853
+        n: 780
 - name: hammer
   type: tiny
   model: hammer.onnx
@@ -211,6 +301,12 @@ detectors:
       b: -0.0626
       base_rate: 0.5964
       n: 498
+      size:
+        mu_real: 0.8099
+        sd_real: 0.3911
+        mu_false: 0.5959
+        sd_false: 0.6192
+        n: 409
 - name: banana
   type: tiny
   model: banana.onnx
@@ -237,6 +333,12 @@ detectors:
       b: 0.0139
       base_rate: 0.6263
       n: 289
+      size:
+        mu_real: 0.0492
+        sd_real: 0.1402
+        mu_false: 0.2474
+        sd_false: 0.4694
+        n: 270
 - name: plant
   type: tiny
   model: plant.onnx
@@ -250,6 +352,12 @@ detectors:
       b: -0.7122
       base_rate: 0.5687
       n: 677
+      size:
+        mu_real: -0.05
+        sd_real: 0.1445
+        mu_false: -0.4768
+        sd_false: 0.731
+        n: 543
 - name: laptop
   type: tiny
   model: laptop.onnx
@@ -263,6 +371,12 @@ detectors:
       b: -0.8545
       base_rate: 0.5169
       n: 739
+      size:
+        mu_real: 0.485
+        sd_real: 0.2749
+        mu_false: -0.1734
+        sd_false: 0.6065
+        n: 549
 - name: general
   type: tiny
   model: general.onnx
@@ -287,58 +401,130 @@ detectors:
       b: 1.503
       base_rate: 0.4982
       n: 548
+      size:
+        mu_real: 0.0555
+        sd_real: 0.165
+        mu_false: 0.1252
+        sd_false: 0.4337
+        n: 520
     bottle:
       a: 3.1745
       b: 1.6206
       base_rate: 0.6477
       n: 474
+      size:
+        mu_real: 0.3154
+        sd_real: 0.2832
+        mu_false: 0.5408
+        sd_false: 0.5622
+        n: 437
     mug:
       a: 3.2752
       b: 1.7932
       base_rate: 0.5323
       n: 387
+      size:
+        mu_real: 0.1832
+        sd_real: 0.2243
+        mu_false: 0.3154
+        sd_false: 0.4289
+        n: 365
     bowl:
       a: 2.8478
       b: 0.3066
       base_rate: 0.2989
       n: 716
+      size:
+        mu_real: 0.0749
+        sd_real: 0.1534
+        mu_false: 0.0171
+        sd_false: 0.4396
+        n: 683
     banana:
       a: 2.2921
       b: 1.9438
       base_rate: 0.6396
       n: 111
+      size:
+        mu_real: 1.0318
+        sd_real: 0.2631
+        mu_false: 1.3954
+        sd_false: 0.4918
+        n: 104
     apple:
       a: 3.2117
       b: 1.4898
       base_rate: 0.3895
       n: 190
+      size:
+        mu_real: 0.1292
+        sd_real: 0.2
+        mu_false: 0.5251
+        sd_false: 0.3317
+        n: 185
     chair:
       a: 2.3047
       b: 1.1841
       base_rate: 0.6172
       n: 734
+      size:
+        mu_real: 0.1616
+        sd_real: 0.3363
+        mu_false: -0.132
+        sd_false: 0.5414
+        n: 537
     plant:
       a: 2.9004
       b: 0.7112
       base_rate: 0.6571
       n: 560
+      size:
+        mu_real: -0.0415
+        sd_real: 0.1457
+        mu_false: -0.2767
+        sd_false: 0.756
+        n: 466
     table:
       a: 1.9456
       b: 1.9098
       base_rate: 0.7608
       n: 924
+      size:
+        mu_real: 0.3841
+        sd_real: 0.4602
+        mu_false: -0.0142
+        sd_false: 0.4254
+        n: 683
     laptop:
       a: 3.6346
       b: 0.5167
       base_rate: 0.4375
       n: 800
+      size:
+        mu_real: 0.4969
+        sd_real: 0.2212
+        mu_false: 0.0556
+        sd_false: 0.5514
+        n: 668
     backpack:
       a: 2.7828
       b: 0.9335
       base_rate: 0.5647
       n: 719
+      size:
+        mu_real: 0.4873
+        sd_real: 0.2273
+        mu_false: 0.3463
+        sd_false: 0.6171
+        n: 606
     book:
       a: 3.252
       b: 0.5687
       base_rate: 0.4836
       n: 701
+      size:
+        mu_real: 0.5153
+        sd_real: 0.1709
+        mu_false: 0.1241
+        sd_false: 0.3561
+        n: 629

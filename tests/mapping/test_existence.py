@@ -33,7 +33,8 @@ def test_a_strong_detection_is_an_object_and_visible_misses_remove_it():
     assert b.existence > 0.85
     m.observe(make_frame(0, 0, 0, 10**8), [], {"ball"})  # in view, not detected
     assert 0.5 < _balls(m)[0].existence < b.existence
-    m.observe(make_frame(0, 0, 0, 2 * 10**8), [], {"ball"})
+    for t in (2, 3):  # a few more clear misses and it is no longer believed real
+        m.observe(make_frame(0, 0, 0, t * 10**8), [], {"ball"})
     assert _balls(m) == []
 
 

@@ -27,6 +27,16 @@ def ball_in_box_world():
     ])
 
 
+@pytest.fixture(scope="session")
+def ball_and_can_in_boxes_world():
+    return make_world([
+        {"id": "box_1", "class": "box", "pose": {"x": 2.0, "y": 0.4}},
+        {"id": "ball_1", "class": "ball", "inside": "box_1", "pose": {"x": 0.0, "y": 0.0}},
+        {"id": "box_2", "class": "box", "pose": {"x": 2.0, "y": -0.4}},
+        {"id": "can_1", "class": "can", "inside": "box_2", "pose": {"x": 0.0, "y": 0.0}},
+    ])
+
+
 def render_frame(world, x, y, yaw, noise=False):
     from toolkit.sim.camera import camera_in_base, default_intrinsics
     from toolkit.sim.render import Renderer

@@ -9,7 +9,7 @@ import pytest
 
 from toolkit.errors import PerceptionError
 from toolkit.perception.bank import DetectorBank
-from toolkit.perception.calibrate import IDENTITY, Calibration, fit, logit, sigmoid
+from toolkit.perception.calibrate import IDENTITY, SIZE_OUTLIER, Calibration, SizeModel, fit, fit_size, logit, sigmoid
 from toolkit.perception.evaluate import score_class
 
 
@@ -94,3 +94,35 @@ def test_shipped_bank_is_calibrated_where_the_pipeline_needs_it():
         cal = bank.get(name).calibration.get(name)
         assert cal is not None and cal.n >= 100, f"{name}: no calibration in models/detectors/bank.yaml"
         assert 0 < cal.base_rate < 1 and math.isfinite(cal.a)
+
+
+def test_size_model_separates_real_from_false_widths_and_bounds_one_odd_real_one():
+    rng = np.random.default_rng(1)
+    rec = [(float(r), 1) for r in rng.normal(0.0, 0.12, 400)] + [(float(r), 0) for r in rng.normal(0.1, 0.45, 200)]
+    m = fit_size(rec)
+    assert m.mu_real == pytest.approx(0.0, abs=0.03) and m.sd_real == pytest.approx(0.12, abs=0.02)
+    assert m.sd_false == pytest.approx(0.45, abs=0.06) and m.n == 600
+    assert m.evidence(0.0) > 1.0  # a ball-sized ball
+    can_in_box = math.log(0.07 / 0.12)  # a can's width read as a ball's
+    assert m.evidence(can_in_box) < -2.0
+    assert m.evidence(5.0) >= math.log(SIZE_OUTLIER) - 1e-9  # the outlier share bounds the penalty
+    assert fit_size(rec[:10]) is None  # too few to fit
+    cal = Calibration(1.0, 0.0, 0.5, 10, m)
+    assert Calibration.from_json(cal.to_json(), "here").size == SizeModel(**m.to_json())
+    assert IDENTITY.size_evidence(can_in_box) == 0.0
+    with pytest.raises(PerceptionError, match="spreads positive"):
+        Calibration.from_json({**cal.to_json(), "size": {**m.to_json(), "sd_real": 0}}, "here")
+
+
+def test_score_class_fits_the_size_model_from_width_ratios():
+    rng = np.random.default_rng(2)
+    dets, gts = [], []
+    for _ in range(60):  # a real ball of the right width and a false one of a can's width, per image
+        dets.append([(0.8, (0, 0, 10, 10), float(rng.normal(0.0, 0.1))),
+                     (0.5, (50, 50, 60, 60), float(rng.normal(-0.55, 0.2))),
+                     (0.2, (80, 80, 90, 90), 3.0)])  # below the operating point: not fitted
+        gts.append([((0, 0, 10, 10), True)])
+    s = score_class(dets, gts, recall_threshold=0.3)
+    size = s.calibration.size
+    assert size is not None and size.n == 120
+    assert size.mu_real == pytest.approx(0.0, abs=0.05) and size.mu_false == pytest.approx(-0.55, abs=0.08)

@@ -41,10 +41,12 @@ class MapConfig:
     exist_threshold: float = 0.5  # a landmark is a seen object of the worlds while P(real) is at least this
     exist_floor: float = 0.1  # ... a hypothesis (to look at) between this and exist_threshold; refuted below
     # P(a detection of class c in a frame that sees a spot with no c there): false positives repeat at the
-    # same spot (the ball detector fired on one crackers box in about a fifth of the views), so a detection
-    # is worth log(p_detect / false_detection_rate) beside its score's evidence, a miss
-    # log((1 - p_detect v) / (1 - false_detection_rate v))
-    false_detection_rate: float = 0.3
+    # same spot (the ball detector fired on one crackers box in about a fifth of the views, and on a can
+    # inside a box in most views of it), so a detection is worth log(p_detect / false_detection_rate)
+    # beside its score's evidence, a miss log((1 - p_detect v) / (1 - false_detection_rate v)). At 0.3 a
+    # confuser firing frame after frame became "real" from repetition alone; 0.6 leaves that to the
+    # calibrated score and width (generated worlds, AP: 15/20 -> 17/20 both tasks, bench.pipeline_generated)
+    false_detection_rate: float = 0.6
     exist_clamp: float = 6.0  # |log-odds| bound, so a refuted landmark can come back after a few good views
     # hypotheses from language
     hypothesis_sigma_xy: float = 0.75  # spread of a hypothesized object placed in unexplored space

@@ -74,7 +74,7 @@ def evaluate_dataset(path, *, mode="ap", instructions=None, particles=10, seed=0
         bank = TruthDetector(CLASS_NAMES)
     else:
         bank = DetectorBank.load(bank_path)
-    lifter = Lifter(max_range=world.sensing_range)
+    lifter = Lifter(max_range=world.sensing_range, size_evidence=getattr(bank, "size_evidence", None))
     all_classes = sorted({c for d in bank.detectors for c in d.classes})
     schedule = []
     detectors_used: list[str] = []

@@ -145,6 +145,12 @@ class DetectorBank:
         futures = [self._pool.submit(d.detect, rgb, depth) for d in dets]
         return [x for f in futures for x in f.result()]
 
+    def size_evidence(self, det: Detection, log_ratio: float) -> float:
+        """The log-likelihood ratio of a detection's width (its detector's calibration; 0 without one)."""
+        d = self.by_name.get(det.detector)
+        cal = getattr(d, "calibration", {}).get(det.class_name) if d is not None else None
+        return cal.size_evidence(log_ratio) if cal is not None else 0.0
+
     def close(self) -> None:
         if self._pool is not None:
             self._pool.shutdown(wait=True)

@@ -165,7 +165,7 @@ def _detect(args) -> int:
     if frame is not None:
         from .lift import Lifter
 
-        obs = Lifter().lift(frame, dets)
+        obs = Lifter(size_evidence=bank.size_evidence).lift(frame, dets)
     if args.json:
         print(json.dumps({
             "detectors": names, "uncovered": uncovered,

@@ -8,14 +8,14 @@ for it alone (its per-class detector), and the general detector is scored on its
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..classes import CLASS_NAMES
 from ..messages import Detection, Frame
 from ..transforms import Transform
-from .calibrate import IDENTITY, Calibration, fit
+from .calibrate import IDENTITY, Calibration, fit, fit_size
 
 MIN_EVAL_PIXELS = 16 * 16
 EVAL_THRESHOLD = 0.05  # detections kept for the precision-recall curve
@@ -54,20 +54,26 @@ class ClassScore:
 
 def score_class(dets_per_image: list[list[tuple[float, tuple]]], gts_per_image: list[list[tuple[tuple, bool]]],
                 iou_threshold: float = 0.5, recall_threshold: float = 0.3) -> ClassScore:
-    """``dets_per_image``: [(score, box)]; ``gts_per_image``: [(box, counted)] (counted False = ignore).
-    Recall is measured at detections scoring at least ``recall_threshold`` (the bank's operating point)."""
+    """``dets_per_image``: [(score, box)] or [(score, box, log width ratio or None)];
+    ``gts_per_image``: [(box, counted)] (counted False = ignore). Recall is measured at detections
+    scoring at least ``recall_threshold`` (the bank's operating point), and the calibration (with its
+    size model where width ratios are given) is fitted on those."""
     records = []  # (score, tp)
     n_gt = 0
     n_det = 0
     found_at_op = 0
     real = []  # (score, on a real object of the class) for the calibration
+    sizes = []  # (log width ratio, real) of the detections at the operating point
     for dets, gts in zip(dets_per_image, gts_per_image):
         n_gt += sum(1 for _, c in gts if c)
         used = [False] * len(gts)
-        for score, box in sorted(dets, key=lambda d: -d[0]):
+        for d in sorted(dets, key=lambda d: -d[0]):
+            score, box = d[0], d[1]
             # the map's question is "is an object of this class there?", not "is the box right?": a loose
             # box, a second box on one object or a box on a small (ignored) one all count as real
             real.append((score, int(any(iou(box, g) >= CALIBRATION_IOU for g, _ in gts))))
+            if len(d) > 2 and d[2] is not None and score >= recall_threshold:
+                sizes.append((d[2], real[-1][1]))
             best, bj = 0.0, -1
             for j, (g, counted) in enumerate(gts):
                 if used[j] and counted:
@@ -85,24 +91,29 @@ def score_class(dets_per_image: list[list[tuple[float, tuple]]], gts_per_image: 
             else:
                 records.append((score, 0))
             n_det += 1
+    cal = fit(real, recall_threshold)
+    cal = replace(cal, size=fit_size(sizes)) if cal.n else cal
     if n_gt == 0:
-        return ClassScore(float("nan"), float("nan"), 0, n_det, fit(real, recall_threshold))
+        return ClassScore(float("nan"), float("nan"), 0, n_det, cal)
     records.sort(key=lambda r: -r[0])
     tp = np.cumsum([r[1] for r in records]) if records else np.zeros(0)
     fp = np.cumsum([1 - r[1] for r in records]) if records else np.zeros(0)
     rec = tp / n_gt
     prec = tp / np.maximum(tp + fp, 1e-9)
-    return ClassScore(voc_ap(rec, prec) if len(records) else 0.0, found_at_op / n_gt, n_gt, n_det,
-                      fit(real, recall_threshold))
+    return ClassScore(voc_ap(rec, prec) if len(records) else 0.0, found_at_op / n_gt, n_gt, n_det, cal)
 
 
 def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool = False) -> dict:
     """Per-class AP50 / recall / count on a rendered set for each tiny detector of the bank."""
     from ..progress import progress_bar
+    from ..sim.camera import default_intrinsics
     from .detector import TinyDetector
+    from .lift import log_width_ratio
 
     lab = data.labels
     names = detectors or [d.name for d in bank.detectors if isinstance(d, TinyDetector)]
+    depth = getattr(data, "depth", None)  # with depth, the calibration learns the classes' widths too
+    intr = default_intrinsics(data.images.shape[2], data.images.shape[1]) if depth is not None else None
     out: dict = {}
     with progress_bar("evaluate", len(names) * len(data), quiet=quiet, unit="img") as advance:
         for name in names:
@@ -112,8 +123,11 @@ def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool =
             for i in range(len(data)):
                 raw = det.raw(np.asarray(data.images[i]), threshold=EVAL_THRESHOLD)
                 rows = data.rows(i)
+                dep = np.asarray(depth[i]) if depth is not None else None
                 for ci, c in enumerate(det.classes):
-                    per_class_dets[c].append([(s, b) for k, s, b in raw if k == ci])
+                    per_class_dets[c].append([
+                        (s, b, log_width_ratio(Detection(c, b, s), dep, intr) if dep is not None and s >= det.threshold else None)
+                        for j, s, b in raw if j == ci])
                     k = CLASS_NAMES.index(c)
                     per_class_gts[c].append([(tuple(lab["box"][r]), bool(lab["pixels"][r] >= MIN_EVAL_PIXELS))
                                              for r in rows if lab["cls"][r] == k])

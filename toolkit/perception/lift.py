@@ -8,19 +8,81 @@ is the object. Its visible surface is only the near side, so the centre is pushe
 viewing direction by at least half the class's smallest footprint size, and put half its height
 under the top (or above the bottom when the box is cut at the image's top edge). The covariance is
 narrow across the line of sight and wide along it, and grows with range.
+
+With a ``size_evidence`` (the bank's, from its calibrations), each detection's box width at the
+object's depth is also checked against its class's width (``log_width_ratio``; calibrate.SizeModel):
+the detection's ``p_true`` and ``evidence`` carry that log-likelihood ratio too.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Sequence
+from dataclasses import dataclass, replace
+from typing import Callable, Sequence
 
 import numpy as np
 
 from ..classes import BY_NAME, SUPPORTS
 from ..errors import PerceptionError
 from ..messages import Detection, Frame, Observation3D
+from .detector import BORDER_PX  # a box this close to the image edge is cut: its width says nothing
+
+def log_width_ratio(det: Detection, depth: np.ndarray, k) -> float | None:
+    """log(box width in metres at the object's depth / the class's nominal width), or None where it
+    cannot be told: the box is cut by the left or right image border, or cut by the top or bottom one
+    to less than half its width in height (a round object's widest part may be out of view), the class
+    is unknown, or the middle half of the box has no depth. The object's depth is the median over the
+    middle half of the box (the object, not what is around or behind it)."""
+    cls = BY_NAME.get(det.class_name)
+    x0, y0, x1, y1 = det.box
+    h, w = depth.shape
+    if cls is None or x1 <= x0 or x0 <= BORDER_PX or x1 >= w - BORDER_PX:
+        return None
+    if (y0 <= BORDER_PX or y1 >= h - BORDER_PX) and (y1 - y0) < 0.5 * (x1 - x0):
+        return None
+    qx, qy = (x1 - x0) / 4, (y1 - y0) / 4
+    u0, u1 = int(x0 + qx), max(int(math.ceil(x1 - qx)), int(x0 + qx) + 1)
+    v0, v1 = int(y0 + qy), max(int(math.ceil(y1 - qy)), int(y0 + qy) + 1)
+    z = np.asarray(depth[max(v0, 0):min(v1, h), max(u0, 0):min(u1, w)], dtype=np.float64).ravel()
+    z = z[z > 0]
+    if not len(z):
+        return None
+    width_m = (x1 - x0) * float(np.median(z)) / k.fx
+    return math.log(max(width_m, 1e-3) / min(cls.size[0], cls.size[1]))
+
+
+RANSAC_ITERATIONS = 60
+
+
+def support_plane(pts: np.ndarray, threshold: float, iterations: int = RANSAC_ITERATIONS, seed: int = 0):
+    """RANSAC plane (a, b, c, d, inlier indices) with a x + b y + c z + d = 0, refitted to its inliers.
+
+    Seeded per call, so the lift is a function of its input alone (Open3D's segment_plane draws from
+    one process-wide generator from several threads: the same detection lifted twice could differ)."""
+    rng = np.random.default_rng(seed)
+    tri = pts[rng.integers(0, len(pts), (iterations, 3))]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(n, axis=1)
+    ok = norm > 1e-12
+    if not ok.any():
+        return 0.0, 0.0, 1.0, 0.0, np.zeros(0, int)
+    n = n[ok] / norm[ok, None]
+    d = -np.einsum("ij,ij->i", n, tri[ok, 0])
+    counts = (np.abs(pts @ n.T + d) <= threshold).sum(0)
+    k = int(np.argmax(counts))  # first best: ties go to the earliest sample, deterministically
+    inl = np.nonzero(np.abs(pts @ n[k] + d[k]) <= threshold)[0]
+    if len(inl) >= 3:  # least squares through the inliers, as Open3D does
+        centre = pts[inl].mean(0)
+        normal = np.linalg.svd(pts[inl] - centre, full_matrices=False)[2][-1]
+        refit = np.nonzero(np.abs((pts - centre) @ normal) <= threshold)[0]
+        if len(refit) >= len(inl):
+            n_k, d_k, inl = normal, -float(normal @ centre), refit
+        else:
+            n_k, d_k = n[k], float(d[k])
+    else:
+        n_k, d_k = n[k], float(d[k])
+    return float(n_k[0]), float(n_k[1]), float(n_k[2]), d_k, inl
+
 
 ROUND = frozenset({"ball", "apple", "bucket", "barrel", "cone", "plant", "bowl", "can", "mug", "bottle"})
 
@@ -37,11 +99,13 @@ class LiftParams:
 
 
 class Lifter:
-    def __init__(self, max_range: float = 4.5, params: LiftParams = LiftParams()) -> None:
+    def __init__(self, max_range: float = 4.5, params: LiftParams = LiftParams(),
+                 size_evidence: Callable[[Detection, float], float] | None = None) -> None:
         if max_range <= 0:
             raise PerceptionError(f"Lifter: max_range must be positive, got {max_range}")
         self.max_range = float(max_range)
         self.params = params
+        self.size_evidence = size_evidence  # (detection, log width ratio) -> log-likelihood ratio
 
     def lift(self, frame: Frame, detections: Sequence[Detection]) -> list[Observation3D]:
         """Observations for the detections that have enough depth inside ``max_range`` (others dropped)."""
@@ -58,12 +122,23 @@ class Lifter:
         floor_z = float(frame.base_pose.translation[2])
         out = []
         for det in detections:
+            if self.size_evidence is not None and det.p_true is not None:
+                det = self._with_size(det, depth, k)
             obs = self._lift_one(det, depth, k, rot, cam, floor_z, frame.stamp_ns)
             if obs is not None:
                 out.append(obs)
         return out
 
     # ------------------------------------------------------------------------------------------
+
+    def _with_size(self, det: Detection, depth: np.ndarray, k) -> Detection:
+        r = log_width_ratio(det, depth, k)
+        e = self.size_evidence(det, r) if r is not None else 0.0
+        if not e:
+            return det
+        p = min(max(det.p_true, 1e-6), 1 - 1e-6)
+        p = 1.0 / (1.0 + math.exp(-(math.log(p / (1 - p)) + e)))
+        return replace(det, p_true=p, evidence=(det.evidence or 0.0) + e)
 
     def _points(self, det: Detection, depth: np.ndarray, k, rot: np.ndarray, cam: np.ndarray):
         p = self.params
@@ -110,10 +185,8 @@ class Lifter:
         if det.class_name not in SUPPORTS and len(pts) >= 30:
             # A horizontal plane under most of the points is what the object stands on: remove it.
             thr = max(0.008, 2.5 * noise)
-            model, inl = pcd.segment_plane(thr, 3, 60)
-            a, b, c, d = model
+            a, b, c, d, inl = support_plane(pts, thr)
             if len(inl) >= 0.25 * len(pts) and abs(c) > 0.95:
-                inl = np.asarray(inl)
                 plane_z = -d / c
                 rest = np.ones(len(pts), bool)
                 rest[inl] = False

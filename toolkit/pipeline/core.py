@@ -84,7 +84,7 @@ class Pipeline:
         if lifter is None:
             from ..perception.lift import Lifter
 
-            lifter = Lifter(max_range=self.sensing_range)
+            lifter = Lifter(max_range=self.sensing_range, size_evidence=getattr(bank, "size_evidence", None))
         if semantic_map is None:
             from ..mapping.config import MapConfig
             from ..mapping.semantic_map import SemanticMap
