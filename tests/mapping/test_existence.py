@@ -100,3 +100,20 @@ def test_giving_up_on_a_place_refutes_what_is_uncertain_there_and_resamples_else
     assert any(o.class_name == "box" and not o.is_predicted for o in m.best().objects)
     assert m.grid.observed[np.linalg.norm(m.grid.centres[:, :2] - (2.0, 0.0), axis=1) <= 0.6].all()
     assert m.give_up((2.0, 0.0), radius=0.6) == 0  # nothing left to refute there
+
+
+def test_giving_up_on_a_container_makes_other_containers_likelier_for_its_hypotheses():
+    from toolkit.classes import CLASS_NAMES
+    from toolkit.mapping.semantic_map import GIVE_UP_SLOT_LOGMISS
+
+    m = SemanticMap(MapConfig(particles=4, bounds=(-5, -5, 5, 5)), np.random.default_rng(1))
+    m.annotate([Annotation("relation", "ball", "inside", "box")])
+    m.observe(make_frame(0, 0, 0, 0), [make_obs("box", (2.0, 1.0, 0.2), score=0.95, extent=(0.5, 0.4, 0.4))], {"box"})
+    ball = CLASS_NAMES.index("ball")
+    holders = {id(p.layer): p.layer for p in m.particles for q in p.predicted if q.class_name == "ball" and q.parent
+               and q.parent[0] == "L"}
+    assert holders, "no world put the ball in the seen box"
+    before = {k: lay.slot_logmiss[:, ball].copy() for k, lay in holders.items()}
+    m.give_up((2.0, 1.0), radius=0.6)
+    for k, lay in holders.items():  # each layer's box keeps a fifth of its weight for the ball
+        assert lay.slot_logmiss[0, ball] == pytest.approx(before[k][0] + GIVE_UP_SLOT_LOGMISS)

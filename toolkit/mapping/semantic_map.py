@@ -26,6 +26,7 @@ from .particle import Particle, slot_points
 from .visibility import ExploredGrid, View
 
 _LOG2PI = math.log(2 * math.pi)
+GIVE_UP_SLOT_LOGMISS = math.log(0.2)  # a container given up on keeps a fifth of its weight per give-up
 
 
 def logsumexp(a: np.ndarray) -> float:
@@ -123,11 +124,19 @@ class SemanticMap:
             if len(near):
                 lay.add_existence(near, np.minimum(floor - 0.5 - lay.exist[near], 0.0))
                 done += len(near)
+        slots = {}
         for p in self.particles:
             for q in [q for q in p.predicted if np.hypot(*(q.mean[:2] - xy)) <= radius]:
                 if p.find(q.id) is not None:
+                    if q.parent is not None and q.parent[0] == "L" and q.relation in ("inside", "on"):
+                        slots[(id(p.layer), int(q.parent[1]), q.cls)] = p.layer
                     p.remove(q.id)
                     done += 1
+        for (_, j, c), lay in slots.items():
+            # the container keeps a share of its chance of holding the class (the camera may not have
+            # seen into it): re-sampling prefers other containers and unexplored space
+            if j < lay.size:
+                lay.slot_logmiss[j, c] += GIVE_UP_SLOT_LOGMISS
         self.grid.mark_disc(xy, radius)
         self._ensure_annotations()
         return done
