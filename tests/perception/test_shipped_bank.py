@@ -49,3 +49,16 @@ def test_ball_inside_its_box_is_detected_and_lifted_when_seen_into(bank, render)
     assert ball and box
     obs = Lifter().lift(frame, ball)
     assert obs and np.linalg.norm(obs[0].centroid - np.array(world.by_id["ball_1"].position)) < 0.1
+
+
+def test_cli_detect_prints_where_the_ball_is_and_how_surely(capsys):
+    from toolkit.cli import main
+
+    rc = main(["perception", "detect", "--world", "indoor-controlled", "--pose", "6.6", "5.2", "1.5708",
+               "--classes", "ball", "box"])
+    assert rc == 0
+    ball = next(line for line in capsys.readouterr().out.splitlines() if line.strip().startswith("ball"))
+    # lifted into the map next to the true ball (6.6, 6.9) and believed real (score and width)
+    x, y, _ = (float(v) for v in ball.split("map (")[1].split(")")[0].split(","))
+    assert math.hypot(x - 6.6, y - 6.9) < 0.15
+    assert float(ball.split("P(real)")[1]) > 0.8

@@ -176,12 +176,15 @@ def _detect(args) -> int:
         }))
         return 0
     print(f"detectors: {' '.join(names)}" + (f"  (no detector for: {' '.join(uncovered)})" if uncovered else ""))
-    lifted = {id(o.detection): o for o in obs}
+    # the lifter hands back the detection with its width evidence added: match on detector, class, box
+    lifted = {(o.detection.detector, o.class_name, o.detection.box): o for o in obs if o.detection is not None}
     for d in dets:
         line = f"  {d.class_name:13s} {d.score:5.2f}  box {d.box[0]:6.1f} {d.box[1]:6.1f} {d.box[2]:6.1f} {d.box[3]:6.1f}  [{d.detector}]"
-        o = lifted.get(id(d))
+        o = lifted.get((d.detector, d.class_name, d.box))
         if o is not None:
-            line += f"  map ({o.centroid[0]:.2f}, {o.centroid[1]:.2f}, {o.centroid[2]:.2f}) at {o.range_m:.2f} m"
+            p_true = o.detection.p_true
+            line += f"  map ({o.centroid[0]:.2f}, {o.centroid[1]:.2f}, {o.centroid[2]:.2f}) at {o.range_m:.2f} m" + (
+                f"  P(real) {p_true:.2f}" if p_true is not None else "")
         print(line)
     if not dets:
         print("  no detections")
