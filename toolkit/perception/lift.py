@@ -27,6 +27,7 @@ from ..errors import PerceptionError
 from ..messages import Detection, Frame, Observation3D
 from .detector import BORDER_PX  # a box this close to the image edge is cut: its width says nothing
 
+
 def log_width_ratio(det: Detection, depth: np.ndarray, k) -> float | None:
     """log(box width in metres at the object's depth / the class's nominal width), or None where it
     cannot be told: the box is cut by the left or right image border, or cut by the top or bottom one
@@ -58,7 +59,7 @@ def support_plane(pts: np.ndarray, threshold: float, iterations: int = RANSAC_IT
     """RANSAC plane (a, b, c, d, inlier indices) with a x + b y + c z + d = 0, refitted to its inliers.
 
     Seeded per call, so the lift is a function of its input alone (Open3D's segment_plane draws from
-    one process-wide generator from several threads: the same detection lifted twice could differ)."""
+    one process-wide generator: the same detection lifted twice could differ)."""
     rng = np.random.default_rng(seed)
     tri = pts[rng.integers(0, len(pts), (iterations, 3))]
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -70,17 +71,14 @@ def support_plane(pts: np.ndarray, threshold: float, iterations: int = RANSAC_IT
     d = -np.einsum("ij,ij->i", n, tri[ok, 0])
     counts = (np.abs(pts @ n.T + d) <= threshold).sum(0)
     k = int(np.argmax(counts))  # first best: ties go to the earliest sample, deterministically
-    inl = np.nonzero(np.abs(pts @ n[k] + d[k]) <= threshold)[0]
-    if len(inl) >= 3:  # least squares through the inliers, as Open3D does
+    n_k, d_k = n[k], float(d[k])
+    inl = np.nonzero(np.abs(pts @ n_k + d_k) <= threshold)[0]
+    if len(inl) >= 3:  # least squares through the inliers, as Open3D does, kept if it holds as many
         centre = pts[inl].mean(0)
         normal = np.linalg.svd(pts[inl] - centre, full_matrices=False)[2][-1]
         refit = np.nonzero(np.abs((pts - centre) @ normal) <= threshold)[0]
         if len(refit) >= len(inl):
             n_k, d_k, inl = normal, -float(normal @ centre), refit
-        else:
-            n_k, d_k = n[k], float(d[k])
-    else:
-        n_k, d_k = n[k], float(d[k])
     return float(n_k[0]), float(n_k[1]), float(n_k[2]), d_k, inl
 
 
