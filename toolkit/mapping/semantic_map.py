@@ -16,6 +16,7 @@ from scipy.special import gammaincinv
 
 from ..classes import BY_NAME, CLASS_NAMES, CONTAINERS, SUPPORTS
 from ..messages import Annotation, Frame, Observation3D, WorldHypothesis, WorldObject, WorldRelation
+from ..perception.calibrate import logit
 from ..transforms import Transform
 from . import hypotheses as hyp
 from .config import MapConfig
@@ -116,7 +117,7 @@ class SemanticMap:
         xy = np.asarray(xy, dtype=float)[:2]
         done = 0
         layers = {id(p.layer): p.layer for p in self.particles}
-        floor = math.log(self.config.exist_floor / (1.0 - self.config.exist_floor))
+        floor = logit(self.config.exist_floor)
         for lay in layers.values():
             if not lay.size:
                 continue

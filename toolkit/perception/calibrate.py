@@ -51,7 +51,7 @@ SIZE_OUTLIER = 0.05  # share of real detections whose width follows the false on
 MIN_SIZE_SD = 0.05
 
 
-def _lognormal_pdf(x: float, mu: float, sd: float) -> float:
+def _log_normal_pdf(x: float, mu: float, sd: float) -> float:
     return -0.5 * ((x - mu) / sd) ** 2 - math.log(sd) - 0.5 * math.log(2 * math.pi)
 
 
@@ -67,8 +67,8 @@ class SizeModel:
 
     def evidence(self, log_ratio: float) -> float:
         """Log-likelihood ratio real / not real of a detection whose width ratio is ``log_ratio``."""
-        lf = _lognormal_pdf(log_ratio, self.mu_false, self.sd_false)
-        lr = float(np.logaddexp(math.log(1 - SIZE_OUTLIER) + _lognormal_pdf(log_ratio, self.mu_real, self.sd_real),
+        lf = _log_normal_pdf(log_ratio, self.mu_false, self.sd_false)
+        lr = float(np.logaddexp(math.log(1 - SIZE_OUTLIER) + _log_normal_pdf(log_ratio, self.mu_real, self.sd_real),
                                 math.log(SIZE_OUTLIER) + lf))
         return lr - lf
 

@@ -25,6 +25,7 @@ import numpy as np
 from ..classes import BY_NAME, SUPPORTS
 from ..errors import PerceptionError
 from ..messages import Detection, Frame, Observation3D
+from .calibrate import logit, sigmoid
 from .detector import BORDER_PX  # a box this close to the image edge is cut: its width says nothing
 
 
@@ -134,9 +135,7 @@ class Lifter:
         e = self.size_evidence(det, r) if r is not None else 0.0
         if not e:
             return det
-        p = min(max(det.p_true, 1e-6), 1 - 1e-6)
-        p = 1.0 / (1.0 + math.exp(-(math.log(p / (1 - p)) + e)))
-        return replace(det, p_true=p, evidence=(det.evidence or 0.0) + e)
+        return replace(det, p_true=sigmoid(logit(det.p_true) + e), evidence=(det.evidence or 0.0) + e)
 
     def _points(self, det: Detection, depth: np.ndarray, k, rot: np.ndarray, cam: np.ndarray):
         p = self.params
