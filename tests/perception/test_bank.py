@@ -47,6 +47,23 @@ def test_other_image_sizes_are_resized(tiny_bank):
     assert all(d.box[2] <= 640 and d.box[3] <= 480 for d in dets)
 
 
+def test_box_nms_is_a_per_detector_setting(tiny_bank, tmp_path):
+    from toolkit.perception.evaluate import iou
+
+    text = (tiny_bank / "bank.yaml").read_text().replace("threshold: 0.0}\n  - {name: box", "threshold: 0.0, nms_iou: 0.1}\n  - {name: box")
+    (tmp_path / "bank.yaml").write_text(text)
+    for f in ("ball.onnx", "box.onnx"):
+        (tmp_path / f).write_bytes((tiny_bank / f).read_bytes())
+    plain, nms = DetectorBank.load(tiny_bank / "bank.yaml"), DetectorBank.load(tmp_path / "bank.yaml")
+    assert plain.get("ball").nms_iou is None and nms.get("ball").nms_iou == 0.1
+    rgb = np.random.default_rng(1).integers(0, 255, (240, 320, 3), dtype=np.uint8)
+    a, b = plain.get("ball").detect(rgb), nms.get("ball").detect(rgb)
+    assert any(iou(x.box, y.box) >= 0.1 for i, x in enumerate(a) for y in a[i + 1:])  # untrained: boxes overlap
+    assert all(iou(x.box, y.box) < 0.1 for i, x in enumerate(b) for y in b[i + 1:])
+    nms.save(tmp_path / "again.yaml")
+    assert "nms_iou: 0.1" in (tmp_path / "again.yaml").read_text()
+
+
 def test_save_keeps_entries_and_writes_costs(tiny_bank, tmp_path):
     bank = DetectorBank.load(tiny_bank / "bank.yaml")
     bank.get("ball").cost_s = 0.0042
@@ -64,6 +81,8 @@ def test_save_keeps_entries_and_writes_costs(tiny_bank, tmp_path):
     ("format: aptk-detector-bank/1\ndetectors:\n  - {name: x, model: x.onnx, classes: [ball]}\n"
      "  - {name: x, model: y.onnx, classes: [box]}\n", "duplicate"),
     ("a: [\n", "not valid YAML"),
+    ("format: aptk-detector-bank/1\ndetectors:\n  - {name: x, model: x.onnx, classes: [ball], nms_iou: 1.5}\n", "nms_iou"),
+    ("format: aptk-detector-bank/1\ndetectors:\n  - {name: x, model: x.onnx, classes: [ball], nms_iou: yes}\n", "nms_iou"),
 ])
 def test_bad_bank_files_name_the_problem(tmp_path, body, message):
     (tmp_path / "bank.yaml").write_text(body)

@@ -76,3 +76,56 @@ def test_cli_errors_without_traceback(tmp_path, capsys):
     rc = main(["perception", "detect", "--bank", str(tmp_path / "nope.yaml"), "--image", str(tmp_path / "x.png")])
     assert rc == 2
     assert "not found" in capsys.readouterr().err
+
+
+def test_half_resolution_and_wider_detectors_train_export_and_detect_in_full_image_pixels(tmp_path):
+    from dataclasses import replace
+
+    cfg = replace(SMOKE_CONFIG, overrides=(("box", 4, 0.3, 1.0, 4.0, 30, (("input_scale", 0.5), ("width", 1.5))),))
+    train_bank(tmp_path, ["box"], general=False, cfg=cfg, train_spec=D.SMOKE, quiet=True, log=lambda *a: None)
+    meta = json.loads((tmp_path / "box.json").read_text())
+    assert meta["input"]["width"] == 160 and meta["input"]["height"] == 120
+    assert meta["architecture"]["width"] == 1.5 and meta["training"]["sampling"]["input_scale"] == 0.5
+    det = DetectorBank.load(tmp_path / "bank.yaml").get("box")
+    assert det.input_size() == (160, 120)
+    ds = D.build(D.SMOKE, quiet=True)
+    for i in range(3):
+        for _, s, b in det.raw(np.asarray(ds.images[i]), threshold=0.0):
+            assert 0 <= b[0] <= b[2] <= 320 and 0 <= b[1] <= b[3] <= 240  # mapped back to the 320x240 frame
+
+
+def test_half_resolution_sampler_sees_whole_images_at_half_size():
+    from toolkit.perception.model import encode_targets
+    from toolkit.perception.train import SAMPLE_H, SAMPLE_W, Sampler
+
+    ds = D.build(D.SMOKE, quiet=True)
+    s = Sampler(ds, ["box"], np.random.default_rng(0), zoom=1.0, scale=0.5, min_side=0, min_pixels=0)
+    lab = ds.labels
+    matched = 0
+    for _ in range(12):
+        x, heat, *_ = s.sample()
+        assert x.shape == (3, SAMPLE_H, SAMPLE_W)
+        # every sample is some whole image at half size (maybe mirrored): its box peaks are those of
+        # one image's boxes halved
+        peaks = {tuple(p) for p in np.argwhere(heat[0] == 1.0)}
+        for i in range(len(ds)):
+            rows = [r for r in ds.rows(i) if lab["cls"][r] == 1]
+            b = lab["box"][rows] / 2.0 if rows else np.zeros((0, 4), np.float32)
+            for boxes in (b, np.stack([SAMPLE_W - b[:, 2], b[:, 1], SAMPLE_W - b[:, 0], b[:, 3]], 1)):
+                h, *_ = encode_targets(boxes.astype(np.float32), np.zeros(len(boxes), np.int64), 1, SAMPLE_H, SAMPLE_W)
+                if peaks and {tuple(p) for p in np.argwhere(h[0] == 1.0)} == peaks:
+                    matched += 1
+                    break
+            else:
+                continue
+            break
+    assert matched >= 3
+
+
+def test_extra_training_sets_follow_the_plan():
+    from toolkit.perception.train import TrainConfig, extra_sets
+
+    cfg = TrainConfig()
+    assert extra_sets(cfg.plan("bottle", 500)) == []
+    assert D.TRAIN_CLOSE in extra_sets(cfg.plan("can", 500))
+    assert D.TRAIN_SMALL.close_classes and D.TRAIN_SMALL.version() != D.TRAIN_CLOSE.version()

@@ -190,8 +190,11 @@ def _make_detector(e, i: int, base: Path, where: str) -> Detector:
         bad = [c for c in classes if c not in BY_NAME]
         if bad:
             raise PerceptionError(f"{at}: unknown classes {bad}; classes are {', '.join(BY_NAME)}")
+        nms = e.get("nms_iou")
+        if nms is not None and (isinstance(nms, bool) or not isinstance(nms, (int, float)) or not 0.0 < nms <= 1.0):
+            raise PerceptionError(f"{at}: nms_iou must be a number in (0, 1] (or absent: no box NMS), got {nms!r}")
         return TinyDetector(e["name"], model, classes, float(cost), threshold=float(e.get("threshold", 0.3)),
-                            calibration=_calibrations(e.get("calibration"), classes, at))
+                            calibration=_calibrations(e.get("calibration"), classes, at), nms_iou=nms)
     if kind == "yolov8":
         cmap = e.get("class_map")
         if cmap is not None and not isinstance(cmap, dict):

@@ -41,6 +41,8 @@ class DataSpec:
     # the small classes have hardly any evaluable (or learnable) instances.
     close_views: float = 0.0
     close_range: tuple[float, float] = (0.9, 2.0)
+    # Classes the close views aim at (default: all of scenes.SMALL present in the scene).
+    close_classes: tuple[str, ...] = ()
 
     def version(self) -> str:
         d = asdict(self) | {"generator": GENERATOR_VERSION}
@@ -50,6 +52,10 @@ class DataSpec:
             d.pop("close_range")
         else:
             d["close_range"] = list(self.close_range)
+        if not self.close_classes:  # nor do sets whose close views aim at every small class
+            d.pop("close_classes")
+        else:
+            d["close_classes"] = list(self.close_classes)
         return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:12]
 
 
@@ -59,6 +65,11 @@ TRAIN = DataSpec("train", scene_seed0=1, scenes=160, views_per_scene=20, view_se
 # detectors whose recipe asks for them (TrainConfig.overrides).
 TRAIN_CLOSE = DataSpec("train-close", scene_seed0=10_000, scenes=160, views_per_scene=10, view_seed=10_011,
                        close_views=0.7)
+# Close views (0.6-1.4 m) of the four smallest classes: from 0.9-2 m an apple, a banana, a mug or a
+# hammer rarely covers 16 x 16 pixels, so the two sets above hold only 20-150 learnable instances
+# of each (scene seeds 20,000-20,299).
+TRAIN_SMALL = DataSpec("train-small", scene_seed0=20_000, scenes=300, views_per_scene=8, view_seed=20_011,
+                       close_views=0.9, close_range=(0.6, 1.4), close_classes=("apple", "banana", "mug", "hammer"))
 # The held-out set: 200 scenes (seeds from 1,000,000), 12 views each, half of them close views of
 # small objects, so every class has enough evaluable instances (the first 60-scene, 1-5.5 m set had
 # 2 bananas and 5 apples of 16 x 16 pixels).
@@ -167,7 +178,8 @@ def build(spec: DataSpec, root: Path | None = None, *, quiet: bool = False, forc
                 world = random_scene(spec.scene_seed0 + s)
                 ren = Renderer(world, k, seed=spec.view_seed + s, max_range=8.0)
                 classes = sorted({o.class_name for o in world.objects})
-                small = sorted({o.class_name for o in world.objects} & set(SMALL))
+                present = {o.class_name for o in world.objects}
+                small = sorted(present & set(spec.close_classes)) or sorted(present & set(SMALL))
                 for _ in range(spec.views_per_scene):
                     # Class-balanced aim: a class present in the scene, then one of its objects.
                     close = bool(spec.close_views) and bool(small) and rng.random() < spec.close_views

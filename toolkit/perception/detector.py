@@ -104,9 +104,10 @@ class TinyDetector(OnnxSessionDetector):
 
     def __init__(self, name: str, model_path: str | Path, classes: Sequence[str], cost_s: float = 0.0,
                  threads: int = 1, threshold: float = 0.3, max_detections: int = 30,
-                 calibration: dict | None = None) -> None:
+                 calibration: dict | None = None, nms_iou: float | None = None) -> None:
         super().__init__(name, model_path, classes, cost_s, threads)
         self.threshold = float(threshold)
+        self.nms_iou = None if nms_iou is None else float(nms_iou)  # box NMS after the peak test (None: off)
         self.max_detections = int(max_detections)
         self.calibration = dict(calibration or {})  # class -> calibrate.Calibration
 
@@ -125,7 +126,7 @@ class TinyDetector(OnnxSessionDetector):
         x = np.ascontiguousarray(img.transpose(2, 0, 1)[None], dtype=np.float32) * np.float32(1.0 / 255.0)
         heat, peak, ltrb = self.session.run(None, {"image": x})
         dets = decode(heat[0], peak[0], ltrb[0], self.threshold if threshold is None else threshold,
-                      self.max_detections, (iw, ih))
+                      self.max_detections, (iw, ih), self.nms_iou)
         if (w, h) != (iw, ih):
             sx, sy = w / iw, h / ih
             dets = [(c, s, (b[0] * sx, b[1] * sy, b[2] * sx, b[3] * sy)) for c, s, b in dets]

@@ -243,15 +243,22 @@ def giou_loss(pred_log: torch.Tensor, target: torch.Tensor, weight: torch.Tensor
 
 
 def decode(heat: np.ndarray, peak: np.ndarray, ltrb: np.ndarray, threshold: float, max_dets: int = 50,
-           image_size: tuple[int, int] | None = None):
-    """Peaks of one image's outputs -> list of (class index, score, (x0, y0, x1, y1))."""
+           image_size: tuple[int, int] | None = None, nms_iou: float | None = None):
+    """Peaks of one image's outputs -> list of (class index, score, (x0, y0, x1, y1)), best first.
+
+    The 3x3 peak test keeps one cell per small object; a large object (a table across the image)
+    can have several separated peaks, so with ``nms_iou`` a box overlapping a higher-scoring one of
+    its class that much is dropped too (the bank sets it per detector: ``nms_iou`` in bank.yaml).
+    """
     c_idx, ys, xs = np.nonzero((heat >= peak) & (heat >= threshold))
     if len(c_idx) == 0:
         return []
     scores = heat[c_idx, ys, xs]
-    order = np.argsort(-scores)[:max_dets]
+    order = np.argsort(-scores, kind="stable")
     out = []
     for k in order:
+        if len(out) >= max_dets:
+            break
         y, x = ys[k], xs[k]
         cx, cy = (x + 0.5) * STRIDE, (y + 0.5) * STRIDE
         l, t, r, b = ltrb[:, y, x]
@@ -259,5 +266,18 @@ def decode(heat: np.ndarray, peak: np.ndarray, ltrb: np.ndarray, threshold: floa
         if image_size is not None:
             w, h = image_size
             x0, y0, x1, y1 = max(x0, 0.0), max(y0, 0.0), min(x1, float(w)), min(y1, float(h))
-        out.append((int(c_idx[k]), float(scores[k]), (float(x0), float(y0), float(x1), float(y1))))
+        c = int(c_idx[k])
+        box = (float(x0), float(y0), float(x1), float(y1))
+        if nms_iou is not None and any(oc == c and _iou(box, ob) >= nms_iou for oc, _, ob in out):
+            continue
+        out.append((c, float(scores[k]), box))
     return out
+
+
+def _iou(a, b) -> float:
+    ix = min(a[2], b[2]) - max(a[0], b[0])
+    iy = min(a[3], b[3]) - max(a[1], b[1])
+    if ix <= 0 or iy <= 0:
+        return 0.0
+    inter = ix * iy
+    return inter / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)

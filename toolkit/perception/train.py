@@ -16,7 +16,7 @@ import json
 import math
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Sequence
 
@@ -35,6 +35,14 @@ MIN_SIDE = 4.0  # ... and objects whose box side in the sample is below this
 # YOLOv3 COCO detector did); the per-class tiny detectors cover every class.
 GENERAL_CLASSES: tuple[str, ...] = ("ball", "bottle", "mug", "bowl", "banana", "apple", "chair", "plant", "table",
                                     "laptop", "backpack", "book")
+
+
+# Detectors of large objects, which can show several separate heat peaks for one object, get box NMS
+# at this IoU in a new bank.yaml (held-out AP50 with / without: barrel 0.955 / 0.939, table 0.957 /
+# 0.953); the others keep the peak test alone (NMS there changed nothing held out, but merged
+# neighbouring boxes in the closed loop).
+NMS_DETECTORS = ("chair", "table", "barrel")
+NMS_IOU = 0.5
 
 
 @dataclass(frozen=True)
@@ -69,14 +77,24 @@ class TrainConfig:
         ("box", 500, 0.3, 1.0, 4.0, 30),
         ("crackers_box", 1400, 0.35, 1.0, 4.0, 30, (("close", True), ("confusers", ("ball", "apple", "bottle"))),),
         ("bowl", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("laptop", "book", "ball"))),),
-        ("mug", 1800, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("can", "bottle", "book", "bucket"))),),
-        ("table", 4500, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("chair", "box"))),),
-        ("chair", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("table", "barrel", "backpack"))),),
-        ("apple", 3000, 0.4, 2.0, 8.0, 64, (("close", True), ("confusers", ("ball", "crackers_box", "banana"))),),
-        ("hammer", 3600, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("banana", "book", "drill"))),),
+        ("mug", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("can", "bottle", "book", "bucket")),
+                                           ("small", True), ("width", 2.0)),),
+        # table and chair run on the half-resolution image (``input_scale``): full-resolution crops of
+        # 160x120 never showed them whole at the size they have close up (a table 160-320 px wide was
+        # found 29 % of the time; table 0.591 -> 0.957, chair 0.886 -> 0.926 held-out AP50).
+        ("table", 4500, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("chair", "box")), ("input_scale", 0.5)),),
+        ("chair", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("table", "barrel", "backpack")),
+                                             ("input_scale", 0.5)),),
+        # apple, banana, mug and hammer: twice the channels (``width`` 2, 2.7x the cost) and the very close
+        # views of ``data.TRAIN_SMALL`` (``small``): apple 0.799 -> 0.901, banana 0.805 -> 0.929
+        ("apple", 3000, 0.4, 2.0, 8.0, 64, (("close", True), ("confusers", ("ball", "crackers_box", "banana")),
+                                            ("small", True), ("width", 2.0)),),
+        ("hammer", 3600, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("banana", "book", "drill")),
+                                              ("small", True), ("width", 2.0)),),
         ("bottle", 1000, 0.3, 2.0, 8.0, 64),
         ("can", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("ball", "drill", "bottle", "mug"))),),
-        ("banana", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("drill", "hammer", "apple"))),),
+        ("banana", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("drill", "hammer", "apple")),
+                                              ("small", True), ("width", 2.0)),),
         ("laptop", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("backpack", "chair", "bucket"))),),
         ("backpack", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("laptop", "chair", "barrel"))),),
         ("drill", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("can", "bottle", "ball"))),),
@@ -87,7 +105,9 @@ class TrainConfig:
         """Steps and sampling recipe of one detector.
 
         An override may carry a 7th item, ``((key, value), ...)`` extras: ``close`` (also train on
-        ``data.TRAIN_CLOSE``, the close views of small objects), ``positives`` (share of crops around
+        ``data.TRAIN_CLOSE``, the close views of small objects), ``small`` (and on ``data.TRAIN_SMALL``,
+        very close views of the four smallest classes), ``width`` (channel multiplier, default 1),
+        ``input_scale`` (0.5: the detector runs on the half-resolution image), ``positives`` (share of crops around
         the detector's own objects, default 0.5) and ``confusers`` (classes whose objects make up
         half of the hard-negative crops: the ones this detector mistakes for its own).
         """
@@ -135,8 +155,10 @@ class Sampler:
 
     def __init__(self, data, classes: Sequence[str], rng: np.random.Generator, balanced: bool = True,
                  negatives: float = 0.3, zoom: float = 1.0, min_side: float = MIN_SIDE,
-                 min_pixels: int = MIN_PIXELS, positives: float = 0.5, confusers: Sequence[str] = ()) -> None:
+                 min_pixels: int = MIN_PIXELS, positives: float = 0.5, confusers: Sequence[str] = (),
+                 scale: float = 1.0) -> None:
         self.data = data
+        self.scale = float(scale)  # the detector's input is the image scaled by this (0.5: half resolution)
         self.negatives = float(negatives)
         self.positives = float(positives)
         self.zoom, self.min_side, self.min_pixels = float(zoom), float(min_side), int(min_pixels)
@@ -189,7 +211,8 @@ class Sampler:
             px_scale = s * s
         else:  # full-resolution crop near the chosen object, sometimes zoomed in (small objects look bigger)
             z = 1.0 if self.zoom <= 1.0 or rng.random() < 0.5 else float(rng.uniform(1.0, self.zoom))
-            cw, ch = int(round(SAMPLE_W / z)), int(round(SAMPLE_H / z))
+            z *= self.scale  # a half-resolution detector sees objects at half their size, zoomed up to 2x
+            cw, ch = min(w, int(round(SAMPLE_W / z))), min(h, int(round(SAMPLE_H / z)))
             b = lab["box"][row]
             cx = (b[0] + b[2]) / 2 + rng.uniform(-0.35, 0.35) * cw
             cy = (b[1] + b[3]) / 2 + rng.uniform(-0.35, 0.35) * ch
@@ -199,7 +222,8 @@ class Sampler:
             boxes -= np.array([x0, y0, x0, y0], np.float32)
             if (cw, ch) != (SAMPLE_W, SAMPLE_H):
                 sx, sy = SAMPLE_W / cw, SAMPLE_H / ch
-                x = cv2.resize(x, (SAMPLE_W, SAMPLE_H), interpolation=cv2.INTER_LINEAR)
+                # shrinking as the detector's runner does (INTER_AREA), enlarging smoothly
+                x = cv2.resize(x, (SAMPLE_W, SAMPLE_H), interpolation=cv2.INTER_AREA if cw > SAMPLE_W else cv2.INTER_LINEAR)
                 boxes *= np.array([sx, sy, sx, sy], np.float32)
                 px_scale = sx * sy
             else:
@@ -253,7 +277,7 @@ def slice_classes(state: dict, all_classes: Sequence[str], keep: Sequence[str]) 
 def train_detector(data, name: str, classes: Sequence[str], cfg: TrainConfig, *, width: float, steps: int,
                    init: dict | None = None, balanced: bool = True, lr: float | None = None, negatives: float = 0.3,
                    zoom: float = 1.0, min_side: float = MIN_SIDE, min_pixels: int = MIN_PIXELS, positives: float = 0.5,
-                   confusers: Sequence[str] = (), quiet: bool = False):
+                   confusers: Sequence[str] = (), scale: float = 1.0, quiet: bool = False):
     """Train one detector (from ``init`` weights when given); returns (net, TrainResult)."""
     import torch
 
@@ -267,7 +291,7 @@ def train_detector(data, name: str, classes: Sequence[str], cfg: TrainConfig, *,
     if init is not None:
         net.load_state_dict(init)
     sampler = Sampler(data, classes, rng, balanced=balanced, negatives=negatives, zoom=zoom, min_side=min_side,
-                      min_pixels=min_pixels, positives=positives, confusers=confusers)
+                      min_pixels=min_pixels, positives=positives, confusers=confusers, scale=scale)
     lr = cfg.lr if lr is None else lr
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=cfg.weight_decay)
     warm = max(1, steps // 20)
@@ -340,7 +364,10 @@ def train_bank(out_dir: Path, classes: Sequence[str] | None = None, *, general: 
     if general:
         todo.append(("general", list(GENERAL_CLASSES), cfg.plan("general", cfg.general_steps)["steps"]))
     cache_dir = D.CACHE if train_spec is None else ds.path.parent
-    pretrain(ds, cfg, cache_dir, quiet=quiet, log=log)
+    for width in sorted({float(cfg.plan(name, steps).get("width", cfg.width)) for name, _, steps in todo}):
+        pretrain(ds, replace(cfg, width=width), cache_dir, quiet=quiet, log=log)
+    for x in {x.name: x for name, _, steps in todo for x in extra_sets(cfg.plan(name, steps))}.values():
+        D.build(x, cache_dir, quiet=quiet)  # once here, not in each worker
     args = [(str(ds.path), str(cache_dir), str(out_dir), name, cls, steps, cfg, spec, command, quiet or jobs > 1)
             for name, cls, steps in todo]
     results = []
@@ -368,6 +395,14 @@ def _line(res: TrainResult) -> str:
     return f"trained {res.name:14s} {res.steps} steps in {res.seconds:6.1f} s, final loss {res.final_loss:.3f}"
 
 
+def extra_sets(plan: dict) -> list:
+    """The rendered sets a detector trains on besides ``data.TRAIN``: the close views (``close``) and
+    the very close views of the smallest classes (``small``)."""
+    from . import data as D
+
+    return [x for key, x in (("close", D.TRAIN_CLOSE), ("small", D.TRAIN_SMALL)) if plan.get(key)]
+
+
 def _finetune_one(a) -> TrainResult:
     """One detector from the shared pretrained weights (a top-level function, so worker processes can run it)."""
     from . import data as D
@@ -375,26 +410,29 @@ def _finetune_one(a) -> TrainResult:
 
     data_path, cache_dir, out_dir, name, cls, steps, cfg, spec, command, quiet = a
     ds = D.RenderedSet(Path(data_path))
-    base = pretrain(ds, cfg, Path(cache_dir), quiet=True, log=lambda *x: None)
-    init = slice_classes(base, CLASS_NAMES, cls)
     plan = cfg.plan(name, steps)
+    width = float(plan.get("width", cfg.width))
+    scale = float(plan.get("input_scale", 1.0))
+    if not SAMPLE_W / 320 <= scale <= 1.0:
+        raise PerceptionError(f"detector {name}: input_scale must be in [{SAMPLE_W / 320}, 1], got {scale}")
+    base = pretrain(ds, replace(cfg, width=width), Path(cache_dir), quiet=True, log=lambda *x: None)
+    init = slice_classes(base, CLASS_NAMES, cls)
     data = {"name": spec.name, "version": spec.version(), "spec": asdict(spec)}
-    train_ds = ds
-    if plan.get("close"):
-        close = D.build(D.TRAIN_CLOSE, Path(cache_dir), quiet=True)
-        train_ds = D.ConcatSet([ds, close])
-        data["extra"] = {"name": D.TRAIN_CLOSE.name, "version": D.TRAIN_CLOSE.version(),
-                         "spec": asdict(D.TRAIN_CLOSE)}
-    net, res = train_detector(train_ds, name, cls, cfg, width=cfg.width, steps=steps, init=init, lr=cfg.finetune_lr,
+    extra = extra_sets(plan)
+    train_ds = D.ConcatSet([ds] + [D.build(x, Path(cache_dir), quiet=True) for x in extra]) if extra else ds
+    if extra:
+        data["extra"] = [{"name": x.name, "version": x.version(), "spec": asdict(x)} for x in extra]
+    net, res = train_detector(train_ds, name, cls, cfg, width=width, steps=steps, init=init, lr=cfg.finetune_lr,
                               negatives=plan["negatives"], zoom=plan["zoom"], min_side=plan["min_side"],
                               min_pixels=plan["min_pixels"], positives=plan.get("positives", 0.5),
-                              confusers=plan.get("confusers", ()), quiet=quiet)
+                              confusers=plan.get("confusers", ()), scale=scale, quiet=quiet)
     out_dir = Path(out_dir)
-    export_onnx(net, out_dir / f"{name}.onnx")
+    in_w, in_h = int(round(320 * scale)), int(round(240 * scale))
+    export_onnx(net, out_dir / f"{name}.onnx", height=in_h, width=in_w)
     meta = {
         "format": "aptk-detector/1", "name": name, "classes": cls,
-        "architecture": NetSpec(len(cls), cfg.width).to_json(),
-        "input": {"width": 320, "height": 240, "layout": "NCHW RGB float32 in [0, 1]"},
+        "architecture": NetSpec(len(cls), width).to_json(),
+        "input": {"width": in_w, "height": in_h, "layout": "NCHW RGB float32 in [0, 1]"},
         "training": {"seed": res.seed, "steps": steps, "sampling": plan, "init": "shared 20-class pretraining",
                      "pretrain_seed": detector_seed(cfg.seed, "pretrain"), "pretrain_steps": cfg.pretrain_steps,
                      "seconds": round(res.seconds, 1), "final_loss": round(res.final_loss, 4), "config": cfg.to_json(),
@@ -432,9 +470,12 @@ def write_bank_yaml(out_dir: Path) -> Path:
     metas.sort(key=lambda m: order.get(m["name"], 1000))
     entries = []
     for m in metas:
+        prev = old.get(m["name"], {})
         e = {"name": m["name"], "type": "tiny", "model": f"{m['name']}.onnx", "classes": m["classes"],
-             "cost_s": old.get(m["name"], {}).get("cost_s", 0.0),
-             "threshold": old.get(m["name"], {}).get("threshold", 0.3)}
+             "cost_s": prev.get("cost_s", 0.0), "threshold": prev.get("threshold", 0.3)}
+        nms = prev["nms_iou"] if "nms_iou" in prev else (NMS_IOU if m["name"] in NMS_DETECTORS else None)
+        if nms is not None:
+            e["nms_iou"] = nms
         entries.append(e)
     d = {"format": FORMAT, "runtime": runtime, "detectors": entries + extra}
     write_text_atomic(path, yaml.safe_dump(d, sort_keys=False, width=120))
