@@ -1,14 +1,14 @@
 format: aptk-detector-bank/1
 runtime:
   intra_op_threads: 1
-  workers: 1
+  workers: 2
 detectors:
 - name: ball
   type: tiny
   model: ball.onnx
   classes:
   - ball
-  cost_s: 0.001825
+  cost_s: 0.001937
   threshold: 0.3
   calibration:
     ball:
@@ -27,7 +27,7 @@ detectors:
   model: box.onnx
   classes:
   - box
-  cost_s: 0.001797
+  cost_s: 0.001935
   threshold: 0.3
   calibration:
     box:
@@ -46,7 +46,7 @@ detectors:
   model: crackers_box.onnx
   classes:
   - crackers_box
-  cost_s: 0.001793
+  cost_s: 0.001952
   threshold: 0.3
   calibration:
     crackers_box:
@@ -65,7 +65,7 @@ detectors:
   model: drill.onnx
   classes:
   - drill
-  cost_s: 0.001963
+  cost_s: 0.00192
   threshold: 0.3
   calibration:
     drill:
@@ -84,26 +84,26 @@ detectors:
   model: mug.onnx
   classes:
   - mug
-  cost_s: 0.001961
+  cost_s: 0.004987
   threshold: 0.3
   calibration:
     mug:
-      a: 2.6183
-      b: 0.0855
-      base_rate: 0.5451
-      n: 543
+      a: 2.876
+      b: 0.1495
+      base_rate: 0.7213
+      n: 427
       size:
-        mu_real: 0.1384
-        sd_real: 0.202
-        mu_false: 0.2769
-        sd_false: 0.5982
-        n: 505
+        mu_real: 0.1001
+        sd_real: 0.2231
+        mu_false: 0.1997
+        sd_false: 0.6095
+        n: 389
 - name: bottle
   type: tiny
   model: bottle.onnx
   classes:
   - bottle
-  cost_s: 0.001975
+  cost_s: 0.001943
   threshold: 0.3
   calibration:
     bottle:
@@ -122,7 +122,7 @@ detectors:
   model: bowl.onnx
   classes:
   - bowl
-  cost_s: 0.001958
+  cost_s: 0.001978
   threshold: 0.3
   calibration:
     bowl:
@@ -141,7 +141,7 @@ detectors:
   model: can.onnx
   classes:
   - can
-  cost_s: 0.001974
+  cost_s: 0.001938
   threshold: 0.3
   calibration:
     can:
@@ -160,45 +160,47 @@ detectors:
   model: chair.onnx
   classes:
   - chair
-  cost_s: 0.001971
+  cost_s: 0.00065
   threshold: 0.3
+  nms_iou: 0.5
   calibration:
     chair:
-      a: 1.5855
-      b: 0.9488
-      base_rate: 0.7253
-      n: 1103
+      a: 2.1303
+      b: 0.3335
+      base_rate: 0.7496
+      n: 615
       size:
-        mu_real: 0.251
-        sd_real: 0.3296
-        mu_false: -0.1463
-        sd_false: 0.569
-        n: 783
+        mu_real: 0.3467
+        sd_real: 0.2684
+        mu_false: 0.1615
+        sd_false: 0.6372
+        n: 414
 - name: table
   type: tiny
   model: table.onnx
   classes:
   - table
-  cost_s: 0.001965
+  cost_s: 0.000654
   threshold: 0.3
+  nms_iou: 0.5
   calibration:
     table:
-      a: 1.5536
-      b: 1.603
-      base_rate: 0.8105
-      n: 1203
+      a: 3.1888
+      b: 1.1837
+      base_rate: 0.8566
+      n: 509
       size:
-        mu_real: 0.2482
-        sd_real: 0.4678
-        mu_false: -0.0942
-        sd_false: 0.5226
-        n: 785
+        mu_real: 0.6515
+        sd_real: 0.4218
+        mu_false: 0.1376
+        sd_false: 0.6409
+        n: 261
 - name: cone
   type: tiny
   model: cone.onnx
   classes:
   - cone
-  cost_s: 0.001987
+  cost_s: 0.001938
   threshold: 0.3
   calibration:
     cone:
@@ -217,26 +219,27 @@ detectors:
   model: barrel.onnx
   classes:
   - barrel
-  cost_s: 0.001986
+  cost_s: 0.00204
   threshold: 0.3
+  nms_iou: 0.5
   calibration:
     barrel:
-      a: 2.3415
-      b: 0.4006
-      base_rate: 0.7283
-      n: 725
+      a: 2.6918
+      b: -0.091
+      base_rate: 0.6947
+      n: 642
       size:
-        mu_real: 0.0015
-        sd_real: 0.1347
-        mu_false: -0.6095
-        sd_false: 0.4228
-        n: 438
+        mu_real: 0.0171
+        sd_real: 0.1295
+        mu_false: -0.611
+        sd_false: 0.4241
+        n: 390
 - name: bucket
   type: tiny
   model: bucket.onnx
   classes:
   - bucket
-  cost_s: 0.001973
+  cost_s: 0.002042
   threshold: 0.3
   calibration:
     bucket:
@@ -255,7 +258,7 @@ detectors:
   model: backpack.onnx
   classes:
   - backpack
-  cost_s: 0.001975
+  cost_s: 0.002824
   threshold: 0.3
   calibration:
     backpack:
@@ -274,7 +277,7 @@ detectors:
   model: book.onnx
   classes:
   - book
-  cost_s: 0.001938
+  cost_s: 0.001927
   threshold: 0.3
   calibration:
     book:
@@ -293,58 +296,64 @@ detectors:
   model: hammer.onnx
   classes:
   - hammer
-  cost_s: 0.001929
+  cost_s: 0.004892
   threshold: 0.3
   calibration:
     hammer:
-      a: 2.879
-      b: -0.0626
-      base_rate: 0.5964
-      n: 498
+      a: 3.1923
+      b: 0.1421
+      base_rate: 0.6733
+      n: 450
       size:
-        mu_real: 0.8099
-        sd_real: 0.3911
-        mu_false: 0.5959
-        sd_false: 0.6192
-        n: 409
+        mu_real: 0.8174
+        sd_real: 0.3987
+        mu_false: 0.715
+        sd_false: 0.6092
+        n: 357
 - name: banana
   type: tiny
   model: banana.onnx
   classes:
   - banana
-  cost_s: 0.001883
+  cost_s: 0.004917
   threshold: 0.3
   calibration:
     banana:
-      a: 1.9662
-      b: 1.5888
-      base_rate: 0.8788
-      n: 264
+      a: 1.8142
+      b: 1.2703
+      base_rate: 0.8555
+      n: 256
+      size:
+        mu_real: 0.8994
+        sd_real: 0.3443
+        mu_false: 1.1736
+        sd_false: 0.4973
+        n: 226
 - name: apple
   type: tiny
   model: apple.onnx
   classes:
   - apple
-  cost_s: 0.001971
+  cost_s: 0.004853
   threshold: 0.3
   calibration:
     apple:
-      a: 1.7888
-      b: 0.0139
-      base_rate: 0.6263
-      n: 289
+      a: 2.2915
+      b: 0.5565
+      base_rate: 0.7571
+      n: 247
       size:
-        mu_real: 0.0492
-        sd_real: 0.1402
-        mu_false: 0.2474
-        sd_false: 0.4694
-        n: 270
+        mu_real: 0.0609
+        sd_real: 0.1462
+        mu_false: 0.3435
+        sd_false: 0.5834
+        n: 230
 - name: plant
   type: tiny
   model: plant.onnx
   classes:
   - plant
-  cost_s: 0.001931
+  cost_s: 0.001944
   threshold: 0.3
   calibration:
     plant:
@@ -363,7 +372,7 @@ detectors:
   model: laptop.onnx
   classes:
   - laptop
-  cost_s: 0.001961
+  cost_s: 0.001911
   threshold: 0.3
   calibration:
     laptop:
@@ -393,7 +402,7 @@ detectors:
   - laptop
   - backpack
   - book
-  cost_s: 0.002043
+  cost_s: 0.002032
   threshold: 0.3
   calibration:
     ball:
