@@ -15,19 +15,12 @@ import numpy as np
 from ..classes import CLASS_NAMES
 from ..messages import Detection, Frame
 from ..transforms import Transform
+from .boxes import iou  # noqa: F401  (evaluate.iou is the name the tests and benchmarks use)
 from .calibrate import IDENTITY, Calibration, fit, fit_size
 
 MIN_EVAL_PIXELS = 16 * 16
 EVAL_THRESHOLD = 0.05  # detections kept for the precision-recall curve
 CALIBRATION_IOU = 0.2  # a detection overlapping an object of its class this much is "real" for calibration
-
-
-def iou(a, b) -> float:
-    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
-    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
-    inter = ix * iy
-    ua = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
-    return inter / ua if ua > 0 else 0.0
 
 
 def voc_ap(recall: np.ndarray, precision: np.ndarray) -> float:

@@ -254,30 +254,21 @@ def decode(heat: np.ndarray, peak: np.ndarray, ltrb: np.ndarray, threshold: floa
     if len(c_idx) == 0:
         return []
     scores = heat[c_idx, ys, xs]
-    order = np.argsort(-scores, kind="stable")
-    out = []
-    for k in order:
-        if len(out) >= max_dets:
-            break
-        y, x = ys[k], xs[k]
-        cx, cy = (x + 0.5) * STRIDE, (y + 0.5) * STRIDE
-        l, t, r, b = ltrb[:, y, x]
-        x0, y0, x1, y1 = cx - l, cy - t, cx + r, cy + b
-        if image_size is not None:
-            w, h = image_size
-            x0, y0, x1, y1 = max(x0, 0.0), max(y0, 0.0), min(x1, float(w)), min(y1, float(h))
-        c = int(c_idx[k])
-        box = (float(x0), float(y0), float(x1), float(y1))
-        if nms_iou is not None and any(oc == c and _iou(box, ob) >= nms_iou for oc, _, ob in out):
-            continue
-        out.append((c, float(scores[k]), box))
-    return out
+    cx, cy = (xs + 0.5) * STRIDE, (ys + 0.5) * STRIDE
+    l, t, r, b = ltrb[:, ys, xs]
+    boxes = np.stack([cx - l, cy - t, cx + r, cy + b], 1).astype(np.float64)
+    if image_size is not None:
+        w, h = image_size
+        boxes[:, 0] = np.maximum(boxes[:, 0], 0.0)
+        boxes[:, 1] = np.maximum(boxes[:, 1], 0.0)
+        boxes[:, 2] = np.minimum(boxes[:, 2], float(w))
+        boxes[:, 3] = np.minimum(boxes[:, 3], float(h))
+    if nms_iou is None:
+        order = np.argsort(-scores)[:max_dets]
+    else:
+        from .boxes import nms
 
-
-def _iou(a, b) -> float:
-    ix = min(a[2], b[2]) - max(a[0], b[0])
-    iy = min(a[3], b[3]) - max(a[1], b[1])
-    if ix <= 0 or iy <= 0:
-        return 0.0
-    inter = ix * iy
-    return inter / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
+        kept = np.array([k for c in np.unique(c_idx) for k in np.flatnonzero(c_idx == c)[
+            nms(boxes[c_idx == c], scores[c_idx == c], nms_iou)]], dtype=np.int64)
+        order = kept[np.argsort(-scores[kept], kind="stable")][:max_dets]
+    return [(int(c_idx[k]), float(scores[k]), tuple(float(v) for v in boxes[k])) for k in order]

@@ -18,6 +18,7 @@ import numpy as np
 from ..classes import BY_NAME
 from ..errors import PerceptionError
 from ..messages import Detection
+from .boxes import nms
 from .detector import OnnxSessionDetector, check_rgb
 
 # COCO-80 indices of the catalogue classes a stock COCO model knows (the paper's YOLOv3 COCO detector).
@@ -25,24 +26,6 @@ COCO_CLASS_MAP: dict[int, str] = {
     32: "ball", 39: "bottle", 41: "mug", 45: "bowl", 46: "banana", 47: "apple", 56: "chair",
     58: "plant", 60: "table", 63: "laptop", 24: "backpack", 73: "book",
 }
-
-
-def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> list[int]:
-    """Greedy non-maximum suppression; returns kept indices, best first."""
-    order = np.argsort(-scores)
-    keep: list[int] = []
-    x0, y0, x1, y1 = boxes.T
-    area = np.maximum(x1 - x0, 0) * np.maximum(y1 - y0, 0)
-    while order.size:
-        i = int(order[0])
-        keep.append(i)
-        rest = order[1:]
-        iw = np.maximum(0.0, np.minimum(x1[i], x1[rest]) - np.maximum(x0[i], x0[rest]))
-        ih = np.maximum(0.0, np.minimum(y1[i], y1[rest]) - np.maximum(y0[i], y0[rest]))
-        inter = iw * ih
-        iou = inter / np.maximum(area[i] + area[rest] - inter, 1e-9)
-        order = rest[iou <= iou_threshold]
-    return keep
 
 
 def letterbox(rgb: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, float, float, float]:
