@@ -37,7 +37,6 @@ def test_decode_recovers_the_encoded_box():
     assert got == [(40, 20, 72, 60), (100, 70, 120, 90)]
 
 
-
 def test_decode_keeps_one_box_per_large_object_and_separate_classes():
     # Two peaks far apart on one wide object (as on a table across the image) predict nearly the same box.
     heat = np.zeros((2, 15, 20), np.float32)
@@ -50,6 +49,7 @@ def test_decode_keeps_one_box_per_large_object_and_separate_classes():
     dets = decode(heat, heat.copy(), ltrb, 0.3, nms_iou=0.5)
     assert [(c, round(s, 1)) for c, s, _ in dets] == [(0, 0.9), (1, 0.5)]
     assert len(decode(heat, heat.copy(), ltrb, 0.3)) == 3  # the peak test alone keeps both peaks
+
 
 def test_onnx_export_matches_torch(tmp_path):
     import onnxruntime as ort

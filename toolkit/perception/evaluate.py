@@ -15,7 +15,7 @@ import numpy as np
 from ..classes import CLASS_NAMES
 from ..messages import Detection, Frame
 from ..transforms import Transform
-from .boxes import iou  # noqa: F401  (evaluate.iou is the name the tests and benchmarks use)
+from .boxes import iou
 from .calibrate import IDENTITY, Calibration, fit, fit_size
 
 MIN_EVAL_PIXELS = 16 * 16

@@ -21,6 +21,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from .boxes import nms
+
 STRIDE = 8
 
 
@@ -266,9 +268,10 @@ def decode(heat: np.ndarray, peak: np.ndarray, ltrb: np.ndarray, threshold: floa
     if nms_iou is None:
         order = np.argsort(-scores)[:max_dets]
     else:
-        from .boxes import nms
-
-        kept = np.array([k for c in np.unique(c_idx) for k in np.flatnonzero(c_idx == c)[
-            nms(boxes[c_idx == c], scores[c_idx == c], nms_iou)]], dtype=np.int64)
+        kept = []
+        for c in np.unique(c_idx):
+            rows = np.flatnonzero(c_idx == c)
+            kept.extend(rows[nms(boxes[rows], scores[rows], nms_iou)])
+        kept = np.array(kept, dtype=np.int64)
         order = kept[np.argsort(-scores[kept], kind="stable")][:max_dets]
     return [(int(c_idx[k]), float(scores[k]), tuple(float(v) for v in boxes[k])) for k in order]

@@ -39,8 +39,8 @@ GENERAL_CLASSES: tuple[str, ...] = ("ball", "bottle", "mug", "bowl", "banana", "
 
 # Detectors of large objects, which can show several separate heat peaks for one object, get box NMS
 # at this IoU in a new bank.yaml (held-out AP50 with / without: barrel 0.955 / 0.939, table 0.957 /
-# 0.953); the others keep the peak test alone (NMS there changed nothing held out, but merged
-# neighbouring boxes in the closed loop).
+# 0.953); the others keep the peak test alone (there NMS moved held-out AP50 by 0.003 at most, and on
+# every detector it cost the closed loop one of the 20 generated worlds).
 NMS_DETECTORS = ("chair", "table", "barrel")
 NMS_IOU = 0.5
 
@@ -413,8 +413,8 @@ def _finetune_one(a) -> TrainResult:
     plan = cfg.plan(name, steps)
     width = float(plan.get("width", cfg.width))
     scale = float(plan.get("input_scale", 1.0))
-    if not SAMPLE_W / 320 <= scale <= 1.0:
-        raise PerceptionError(f"detector {name}: input_scale must be in [{SAMPLE_W / 320}, 1], got {scale}")
+    if not SAMPLE_W / spec.width <= scale <= 1.0:
+        raise PerceptionError(f"detector {name}: input_scale must be in [{SAMPLE_W / spec.width}, 1], got {scale}")
     base = pretrain(ds, replace(cfg, width=width), Path(cache_dir), quiet=True, log=lambda *x: None)
     init = slice_classes(base, CLASS_NAMES, cls)
     data = {"name": spec.name, "version": spec.version(), "spec": asdict(spec)}
@@ -427,7 +427,7 @@ def _finetune_one(a) -> TrainResult:
                               min_pixels=plan["min_pixels"], positives=plan.get("positives", 0.5),
                               confusers=plan.get("confusers", ()), scale=scale, quiet=quiet)
     out_dir = Path(out_dir)
-    in_w, in_h = int(round(320 * scale)), int(round(240 * scale))
+    in_w, in_h = int(round(spec.width * scale)), int(round(spec.height * scale))
     export_onnx(net, out_dir / f"{name}.onnx", height=in_h, width=in_w)
     meta = {
         "format": "aptk-detector/1", "name": name, "classes": cls,
