@@ -22,6 +22,9 @@ AREAS = (
     "toolkit.perception.cli",
     "toolkit.mapping.cli",
     "toolkit.replay.cli",
+    "toolkit.live.cli",
+    "toolkit.annotate.cli",
+    "toolkit.sweep.cli",
 )
 
 
@@ -35,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
         try:
             mod = importlib.import_module(name)
         except ModuleNotFoundError as e:
-            if e.name == name:  # area not built yet
+            if e.name and (name == e.name or name.startswith(e.name + ".")):  # area not built yet
                 continue
             raise
         mod.register(sub)

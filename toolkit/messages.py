@@ -200,5 +200,12 @@ class StepResult:
     world_weight: float
     timings_s: Mapping[str, float]
     frame_index: int = -1
-    done: bool = False
-    info: Mapping[str, Any] = field(default_factory=dict)
+    robot_pose: Transform | None = None  # map <- base_link the step worked in (the top particle's estimate)
+    hypotheses: tuple[WorldHypothesis, ...] = ()  # every particle's world, as behavior inference saw it
+    candidates: tuple[Any, ...] = ()  # the policy's best candidates (planning.policy.Candidate), best first
+    score: float = 0.0  # the chosen candidate's policy score
+    detected_objects: int = 0  # objects seen (not language-predicted) in the top world
+    predicted_objects: int = 0  # language-hypothesized objects in the top world
+    effective_sample_size: float = float("nan")
+    grounding_text: str = ""
+    worlds: int = 0  # how many worlds behavior inference ran in (one per particle)

@@ -35,7 +35,7 @@ def test_ap_runs_only_the_instruction_detectors_and_ep_runs_all():
     for stage in ("predict", "detect", "lift", "map", "hypotheses", "behavior", "policy", "cycle"):
         assert stage in res.timings_s and res.timings_s[stage] >= 0
     assert res.timings_s["cycle"] >= res.timings_s["detect"]
-    assert res.info["worlds"] == 2 and res.info["detected_objects"] == 1
+    assert res.worlds == 2 and res.detected_objects == 1
 
     e, ebank, em = make("ep")
     e.instruct("retrieve the ball inside the box", 0)

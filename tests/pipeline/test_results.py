@@ -14,7 +14,7 @@ from toolkit.replay.results import ResultsError, read_results, write_results
 
 
 def step(behavior_s, worlds, cycle_s, detected):
-    return StepResult(0, "ap", (), (), (), None, 1.0, {"behavior": behavior_s, "cycle": cycle_s}, info={"worlds": worlds, "detected_objects": detected})
+    return StepResult(0, "ap", (), (), (), None, 1.0, {"behavior": behavior_s, "cycle": cycle_s}, worlds=worlds, detected_objects=detected)
 
 
 def entry(mode, first, cycle):

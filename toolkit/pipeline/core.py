@@ -220,19 +220,14 @@ class Pipeline:
         self.steps += 1
         self.robot_pose = robot
         behavior: Behavior | None = best.behavior if best is not None else None
-        info = {
-            "worlds": len(hyps),
-            "hypotheses": hyps,
-            "candidates": cands[:5],
-            "score": best.score if best else 0.0,
-            "detected_objects": sum(1 for o in top.objects if not o.is_predicted) if top else 0,
-            "predicted_objects": sum(1 for o in top.objects if o.is_predicted) if top else 0,
-            "ess": float(self.map.effective_sample_size()) if hasattr(self.map, "effective_sample_size") else float("nan"),
-            "grounding_text": getattr(self.grounding, "text", ""),
-            "robot_pose": robot,
-        }
         return StepResult(int(frame.stamp_ns), self.mode, tuple(self.detectors), tuple(detections), tuple(observations),
-                          behavior, float(top.weight) if top else 0.0, t, frame.index, False, info)
+                          behavior, float(top.weight) if top else 0.0, t, frame.index,
+                          robot_pose=robot, hypotheses=tuple(hyps), worlds=len(hyps), candidates=tuple(cands[:5]),
+                          score=best.score if best else 0.0,
+                          detected_objects=sum(1 for o in top.objects if not o.is_predicted) if top else 0,
+                          predicted_objects=sum(1 for o in top.objects if o.is_predicted) if top else 0,
+                          effective_sample_size=float(self.map.effective_sample_size()),
+                          grounding_text=self.grounding.text)
 
     def _warm_up(self) -> None:
         """Start-up work a robot does before the first command, so no run pays it inside a timed cycle

@@ -143,7 +143,7 @@ def run_closed_loop(world, config: RunConfig, *, pipeline_factory: Callable | No
                 res = pipe.step(frame, odom_pose=getattr(sim, "odom_pose", None))
                 w0 = time.perf_counter()
                 top = pipe.top_world()
-                robot = res.info.get("robot_pose") or frame.base_pose  # the pipeline's localization
+                robot = res.robot_pose or frame.base_pose  # the pipeline's localization
                 motion = ex.act(robot, res.behavior, top.objects if top else ())
                 plan_s = time.perf_counter() - w0
                 metrics.on_step(res)
@@ -151,7 +151,7 @@ def run_closed_loop(world, config: RunConfig, *, pipeline_factory: Callable | No
                 tp = sim.true_pose
                 traj.append((tp.translation[0], tp.translation[1], now_s()))
                 if logger is not None:
-                    logger.log_step(now_s(), frame, res, hypotheses=res.info.get("hypotheses", ()), plan=motion.path, robot_pose=robot)
+                    logger.log_step(now_s(), frame, res, hypotheses=res.hypotheses, plan=motion.path, robot_pose=robot)
                     b = res.behavior
                     key = (b.type, b.target, b.goal and tuple(round(v, 1) for v in b.goal[:2]), motion.status) if b else None
                     if key != last_logged:

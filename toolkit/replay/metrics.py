@@ -70,9 +70,9 @@ class RunMetrics:
     def on_step(self, result: StepResult) -> None:
         self.frames += 1
         self.behavior_s += float(result.timings_s.get("behavior", 0.0))
-        self.behavior_worlds += int(result.info.get("worlds", 0))
+        self.behavior_worlds += result.worlds
         self.cycle_s.append(float(result.timings_s.get("cycle", sum(result.timings_s.values()))))
-        self.detected_objects = int(result.info.get("detected_objects", self.detected_objects))
+        self.detected_objects = result.detected_objects
 
     def table1(self) -> dict[str, Any]:
         def task(i: int, key: str):

@@ -110,7 +110,7 @@ def replay(ds, config: RunConfig, *, instructions: list[tuple[float, str]] | Non
             metrics.on_step(res)
             if logger is not None:
                 t_s = (stamp - first_ns) / 1e9
-                logger.log_step(t_s, frame, res, hypotheses=res.info.get("hypotheses", ()), robot_pose=res.info.get("robot_pose"))
+                logger.log_step(t_s, frame, res, hypotheses=res.hypotheses, robot_pose=res.robot_pose)
                 b = res.behavior
                 key = (b.type, b.target) if b else None
                 if b is not None and key != last_logged:
