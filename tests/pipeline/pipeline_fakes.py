@@ -1,11 +1,17 @@
-"""Small stand-ins for the stages, so the pipeline's wiring is tested without trained models."""
+"""Small stand-ins for the stages, so the pipeline's wiring is tested without trained models.
+
+Each implements its Protocol of ``toolkit.pipeline.stages`` (``test_stages.py`` checks that); the
+oracle bank is the toolkit's own ``toolkit.mapping.oracle.TruthBank``.
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from toolkit.mapping.oracle import RegisteringDataset, RegisteringSim, TruthBank  # noqa: F401  (re-exported)
 from toolkit.messages import Annotation, Behavior, CameraIntrinsics, Detection, Frame, Observation3D, WorldHypothesis, WorldObject
 from toolkit.transforms import Transform
 
@@ -57,6 +63,12 @@ class FakeBank:
         self.calls.append(tuple(names))
         return [Detection(n, (1, 1, 5, 5), 0.9, n) for n in names]
 
+    def size_evidence(self, det, log_ratio):
+        return 0.0
+
+    def close(self):
+        self.closed = True
+
 
 class FakeLifter:
     def lift(self, frame, detections):
@@ -72,9 +84,11 @@ class FakeMap:
         self.observed = []
         self.annotations = []
         self.reanalyzed = []
+        self.given_up = []
+        self.pose = Transform()
 
     def predict(self, odom_pose, stamp_ns):
-        self.pose = odom_pose
+        self.pose = odom_pose  # perfect odometry: the pose estimate every world carries
 
     def observe(self, frame, observations, mapped_classes):
         self.observed.append((tuple(o.class_name for o in observations), frozenset(mapped_classes)))
@@ -88,6 +102,10 @@ class FakeMap:
             self.reanalyzed.append(tuple(o.class_name for o in detect_and_lift(f)))
         return 0.25
 
+    def give_up(self, xy, radius=0.6):
+        self.given_up.append((tuple(xy), radius))
+        return 0
+
     def effective_sample_size(self):
         return 2.0
 
@@ -95,7 +113,8 @@ class FakeMap:
         near = WorldObject("p0", "ball", (2.0, 1.0, 0.1), (0.12, 0.12, 0.12), 0.0, True)
         far = WorldObject("p1", "ball", (7.0, 6.0, 0.1), (0.12, 0.12, 0.12), 0.0, True)
         crackers = WorldObject("obj0", "crackers_box", (3.0, -1.0, 0.1))
-        return [WorldHypothesis((near, crackers), weight=0.4, particle=0), WorldHypothesis((far, crackers), weight=0.6, particle=1)]
+        return [WorldHypothesis((near, crackers), weight=0.4, robot_pose=self.pose, particle=0),
+                WorldHypothesis((far, crackers), weight=0.6, robot_pose=self.pose, particle=1)]
 
 
 def frame(i=0, x=0.0, y=0.0, yaw=0.0):
@@ -121,8 +140,6 @@ class FakeSim:
         return self.true_pose
 
     def advance(self, v, w, dt):
-        import math
-
         n = max(1, int(dt / 0.02))
         for _ in range(n):
             h = dt / n
@@ -153,8 +170,6 @@ class SeeingMap(FakeMap):
         return self.guesses[0]
 
     def observe(self, frame, observations, mapped_classes):
-        import math
-
         super().observe(frame, observations, mapped_classes)
         x, y = frame.base_pose.translation[:2]
         for o in self.world.objects:
@@ -169,7 +184,7 @@ class SeeingMap(FakeMap):
         for a in self.annotations:
             if a.kind == "exists" and not any(o.class_name == a.subject for o in objs):
                 objs.append(WorldObject(f"p_{a.subject}", a.subject, (*self.guess, 0.1), (0.12, 0.12, 0.12), 0.0, True))
-        return [WorldHypothesis(tuple(objs), weight=1.0, particle=0)]
+        return [WorldHypothesis(tuple(objs), weight=1.0, robot_pose=self.pose, particle=0)]
 
 
 TINY_WORLD = """
@@ -228,49 +243,6 @@ class RuleGrounder:
         return [Behavior(kind, o.id, o.class_name, s / z, None, o.is_predicted) for o, s in scores]
 
 
-class OracleBank(FakeBank):
-    """Detectors that report what the renderer says is visible (for the frames it was shown)."""
-
-    def __init__(self, world, min_pixels=60):
-        from toolkit.classes import CLASS_NAMES
-
-        super().__init__(CLASS_NAMES)
-        self.world = world
-        self.min_pixels = min_pixels
-        self.truth = {}
-
-    def register(self, frame):
-        import hashlib
-
-        self.truth[hashlib.sha1(np.ascontiguousarray(frame.rgb).tobytes()).hexdigest()] = frame.ground_truth
-
-    def detect(self, rgb, names):
-        import hashlib
-
-        self.calls.append(tuple(names))
-        gt = self.truth.get(hashlib.sha1(np.ascontiguousarray(rgb).tobytes()).hexdigest())
-        if not gt:
-            return []
-        want = set(names)
-        return [Detection(v["class"], tuple(float(b) for b in v["box"]), 0.95, v["class"]) for v in gt["visible"]
-                if v["class"] in want and v["pixels"] >= self.min_pixels]
-
-
-class RegisteringSim:
-    """Wraps the real Simulator so the oracle bank knows each rendered frame's truth."""
-
-    def __init__(self, sim, bank):
-        self.sim, self.bank = sim, bank
-
-    def __getattr__(self, name):
-        return getattr(self.sim, name)
-
-    def frame(self):
-        f = self.sim.frame()
-        self.bank.register(f)
-        return f
-
-
 class FakeDataset:
     """The Dataset contract: ``n`` frames at ``hz`` along +x, instructions at given stamps."""
 
@@ -303,25 +275,6 @@ class FakeDataset:
             yield Frame(int(i / self.hz * 1e9), INTR, base, base, rgb, lambda: np.zeros((24, 32), np.float32), index=i)
 
 
-class RegisteringDataset:
-    """Wraps a Dataset so the oracle bank knows each frame's /sim/ground_truth."""
-
-    def __init__(self, ds, bank):
-        self.ds, self.bank = ds, bank
-
-    def __getattr__(self, name):
-        return getattr(self.ds, name)
-
-    def __len__(self):
-        return len(self.ds)
-
-    def frames(self):
-        for f in self.ds.frames():
-            if f.ground_truth is not None:
-                self.bank.register(f)
-            yield f
-
-
 def grounder():
     """The trained language models when they are there, else the keyword stand-in."""
     from toolkit.nlu.models import DEFAULT_DIR
@@ -340,8 +293,6 @@ class TruthLifter:
         self.world = world
 
     def lift(self, frame, detections):
-        import math
-
         x, y = frame.base_pose.translation[:2]
         out = []
         for d in detections:

@@ -8,7 +8,10 @@ from toolkit.pipeline.core import Pipeline
 from toolkit.replay.closed_loop import run_closed_loop
 from toolkit.sim.world import load_world
 
-from pipeline_fakes import OracleBank, RegisteringSim, grounder
+from toolkit.classes import CLASS_NAMES
+from toolkit.mapping.oracle import RegisteringSim, TruthBank
+
+from pipeline_fakes import grounder
 
 
 G = grounder()
@@ -19,7 +22,7 @@ def run(mode, logger=None):
     from toolkit.sim.simulator import Simulator
 
     world = load_world("indoor-controlled")
-    bank = OracleBank(world)
+    bank = TruthBank.per_class(CLASS_NAMES)
     sim = RegisteringSim(Simulator(world, seed=0), bank)
 
     def factory(cfg, w, view):

@@ -8,7 +8,10 @@ from toolkit.pipeline.core import Pipeline
 from toolkit.replay.open_loop import replay
 from toolkit.viz.rerun_log import RerunRecording, rrd_entities
 
-from pipeline_fakes import OracleBank, RegisteringDataset, grounder
+from toolkit.classes import CLASS_NAMES
+from toolkit.mapping.oracle import RegisteringDataset, TruthBank
+
+from pipeline_fakes import grounder
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +36,7 @@ def test_replay_of_a_recorded_log_in_both_modes_into_one_rrd(dataset):
     entries = []
     g = grounder()
     for mode in ("ap", "ep"):
-        bank = OracleBank(world)
+        bank = TruthBank.per_class(CLASS_NAMES)
 
         def factory(cfg, bounds):
             return Pipeline(cfg, bounds, grounder=g, bank=bank, lifter=Lifter(4.5), sensing_range=4.5)

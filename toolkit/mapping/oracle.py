@@ -1,19 +1,123 @@
-"""Oracle detections from a rendered frame's ground truth, for mapping tests and benchmarks.
+"""Oracle detections from ground truth, for the map evaluation, the oracle ablation and the tests.
 
-The renderer reports every visible object's box and pixel count; an oracle detector returns those
-of the requested classes with enough pixels, so map tests measure the map, not the detectors.
+``TruthBank`` is a detector bank (``pipeline.stages.DetectorBank``) whose detectors report what the
+renderer says is visible: the boxes and pixel counts of a frame's /sim/ground_truth, for the classes of
+the detectors asked for and with enough pixels. It carries the names and costs of the bank it stands in
+for, so adaptive perception still selects as it would. Images are matched to their truth by hash
+(``register`` each frame, or wrap the source with ``RegisteringSim``/``RegisteringDataset``); that also
+holds for keyframes re-decoded during re-analysis (PNG is lossless). The map then measures the map
+(and the language, policy and executive) apart from the trained detectors.
+
+``oracle_observations`` goes one step further for map tests: perfectly associated 3D observations.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
-from typing import Iterable
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any, Iterable, Sequence
 
-from ..messages import Detection
+import numpy as np
+
+from ..messages import Detection, Frame, Observation3D
+from ..transforms import Transform
+
+MIN_PIXELS = 60  # a visible object with fewer pixels than this is not detected
+SCORE = 0.95
+
+
+@dataclass(frozen=True)
+class TruthDetector:
+    """One oracle detector: a name, the classes it reports and the cost AP selection weighs it by."""
+
+    name: str
+    classes: tuple[str, ...]
+    cost_s: float = 0.0
+
+
+def image_key(rgb: np.ndarray) -> str:
+    return hashlib.sha1(np.ascontiguousarray(rgb).tobytes()).hexdigest()
+
+
+class TruthBank:
+    """See the module docstring. ``detectors``: the bank stood in for (anything with name, classes and
+    cost_s), or ``TruthBank.per_class(classes)`` for one detector per class."""
+
+    def __init__(self, detectors: Iterable[Any], *, min_pixels: int = MIN_PIXELS, score: float = SCORE) -> None:
+        self.detectors = tuple(TruthDetector(d.name, tuple(d.classes), float(d.cost_s)) for d in detectors)
+        self.by_name = {d.name: d for d in self.detectors}
+        self.min_pixels = int(min_pixels)
+        self.score = float(score)
+        self.truth: dict[str, dict] = {}
+        self.calls: list[tuple[str, ...]] = []  # the detector names of every detect call, in order
+
+    @staticmethod
+    def per_class(classes: Iterable[str], *, cost_s: float = 0.01, **kw: Any) -> "TruthBank":
+        return TruthBank([TruthDetector(c, (c,), cost_s) for c in classes], **kw)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(d.name for d in self.detectors)
+
+    def register(self, frame: Frame) -> None:
+        """Remember ``frame``'s ground truth for its image (frames without any are ignored)."""
+        if frame.ground_truth is not None:
+            self.truth[image_key(frame.rgb)] = dict(frame.ground_truth)
+
+    def detect(self, rgb: np.ndarray, names: Sequence[str]) -> list[Detection]:
+        self.calls.append(tuple(names))
+        gt = self.truth.get(image_key(rgb))
+        if not gt:
+            return []
+        want = {c for n in names for c in self.by_name[n].classes}
+        return [Detection(v["class"], tuple(float(b) for b in v["box"]), self.score, v["class"])  # type: ignore[arg-type]
+                for v in gt.get("visible", ()) if v["class"] in want and v.get("pixels", 0) >= self.min_pixels]
+
+    def size_evidence(self, det: Detection, log_ratio: float) -> float:
+        return 0.0  # oracle boxes carry no calibration
+
+    def close(self) -> None:
+        return None
+
+
+class RegisteringSim:
+    """A simulator whose every rendered frame's truth goes to the oracle bank (the rest passes through)."""
+
+    def __init__(self, sim: Any, bank: TruthBank) -> None:
+        self.sim, self.bank = sim, bank
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.sim, name)
+
+    def frame(self) -> Frame:
+        f = self.sim.frame()
+        self.bank.register(f)
+        return f
+
+
+class RegisteringDataset:
+    """A dataset whose frames' /sim/ground_truth goes to the oracle bank as they are read."""
+
+    def __init__(self, ds: Any, bank: TruthBank) -> None:
+        self.ds, self.bank = ds, bank
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.ds, name)
+
+    def __len__(self) -> int:
+        return len(self.ds)
+
+    def frames(self, *args: Any) -> Iterator[Frame]:
+        for f in self.ds.frames(*args):
+            self.bank.register(f)
+            yield f
 
 
 def oracle_detections(world, boxes: dict, pixels: dict, classes: Iterable[str], *, min_pixels: int = 40,
-                      score: float = 0.95) -> list[Detection]:
+                      score: float = SCORE) -> list[Detection]:
+    """Detections of a renderer result's visible objects of ``classes`` (map tests without a Frame)."""
     classes = set(classes)
     out = []
     for oid, box in boxes.items():
@@ -57,16 +161,12 @@ def turn_to(pose, target_xy, turn_rad: float = 0.6):
 
 
 def oracle_observations(world, frame, result, classes: Iterable[str], rng, *, min_pixels: int = 40,
-                        sigma: tuple[float, float] = (0.02, 0.01), score: float = 0.95):
+                        sigma: tuple[float, float] = (0.02, 0.01), score: float = SCORE):
     """Observations of the visible objects of ``classes`` at their true centres plus noise.
 
     ``sigma`` is (a, b) of a standard deviation a + b * range per axis; the covariance says so. A
     perfect-association, unbiased lifter: tests of the map use it to separate mapping from perception.
     """
-    import numpy as np
-
-    from ..messages import Observation3D
-
     cam = np.asarray(frame.camera_pose.translation, dtype=float)
     out = []
     for det in oracle_detections(world, result.boxes, result.visible_pixels, classes, min_pixels=min_pixels, score=score):
@@ -81,17 +181,12 @@ def oracle_observations(world, frame, result, classes: Iterable[str], rng, *, mi
 
 
 def oracle_observations_gt(world, frame, classes: Iterable[str], rng, *, min_pixels: int = 40,
-                           sigma: tuple[float, float] = (0.02, 0.01), score: float = 0.95):
+                           sigma: tuple[float, float] = (0.02, 0.01), score: float = SCORE):
     """Like ``oracle_observations`` but from the frame's /sim/ground_truth dict (simulator or dataset).
 
     The true centre is moved into the frame's *believed* map (``frame.camera_pose`` composed with the
     inverse of the true camera pose), as a real lifter working from drifting odometry would place it.
     """
-    import numpy as np
-
-    from ..messages import Observation3D
-    from ..transforms import Transform
-
     gt = frame.ground_truth or {}
     if "camera_pose" not in gt:
         return []
