@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from toolkit.messages import Detection
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -34,27 +33,29 @@ def dataset(tmp_path_factory):
 
 
 def test_mapping_a_recorded_dataset_with_ground_truth_boxes(dataset):
+    from toolkit.classes import CLASS_NAMES
+    from toolkit.config import RunConfig
     from toolkit.dataset import Dataset
-    from toolkit.messages import Annotation
     from toolkit.mapping import MapConfig
     from toolkit.mapping.evaluate import run_map_eval, summarize
+    from toolkit.mapping.oracle import RegisteringDataset, TruthBank
+    from toolkit.mapping.semantic_map import SemanticMap
     from toolkit.perception.lift import Lifter
+    from toolkit.pipeline.core import Pipeline
+    from toolkit.pipeline.policies import NullPolicy
+
+    from test_evaluate import KeywordGrounder
 
     ds = Dataset.open(dataset)
     world = ds.world()
     assert world is not None and world.name == "indoor-controlled"
-    lifter = Lifter(max_range=world.sensing_range)
-
-    def detect_and_lift(frame, classes):
-        # the recorded /sim/ground_truth boxes stand in for detectors; the real Lifter lifts them
-        dets = [Detection(v["class"], tuple(v["box"]), 0.95, "gt") for v in frame.ground_truth["visible"]
-                if v["class"] in classes and v["pixels"] >= 40]
-        return lifter.lift(frame, dets)
-
-    anns = (Annotation("exists", "box"), Annotation("exists", "ball"), Annotation("relation", "ball", "inside", "box"))
-    schedule = [(0, "retrieve the ball inside the box", anns, ("ball", "box"), ("ball", "box"), "ball_1")]
+    # the recorded /sim/ground_truth boxes stand in for detectors; the real Lifter lifts them
+    bank = TruthBank.per_class(CLASS_NAMES, min_pixels=40)
     cfg = MapConfig(particles=10, bounds=world.bounds, sensing_range=world.sensing_range)
-    smap, st = run_map_eval(ds.frames(), detect_and_lift, world, schedule, config=cfg)
+    smap = SemanticMap(cfg, np.random.default_rng(0))
+    pipe = Pipeline(RunConfig(particles=10), world.bounds, grounder=KeywordGrounder(), bank=bank,
+                    lifter=Lifter(max_range=world.sensing_range), semantic_map=smap, policy=NullPolicy(), warm_up=False)
+    st = run_map_eval(RegisteringDataset(ds, bank).frames(), pipe, smap, world, [(0, "retrieve the ball inside the box", "ball_1")])
     r = summarize(smap, st, {"ball", "box"})
     assert r["frames"] == len(ds)
     assert r["trajectory"]["frames"] == len(ds) and r["trajectory"]["rmse_m"] < 0.1

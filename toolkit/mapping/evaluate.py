@@ -1,23 +1,26 @@
 """Map quality against ground truth: objects (Hungarian matching), positions, relations, trajectory,
 and the NLL of the true target location under the particle mixture, per frame.
 
-``run_map_eval`` drives a ``SemanticMap`` over any frame sequence with any detect-and-lift function
-(the CLI wires the dataset reader, the detector bank, the lifter and the language grounder into it).
+``run_map_eval`` drives the pipeline core (``Pipeline`` with ``NullPolicy``: the same instructions,
+detector selection, re-analysis and mapping as replay and the closed loop, without behaviors) over any
+frame sequence and scores its ``SemanticMap`` (the CLI wires the dataset reader, the detector bank,
+the lifter and the language grounder into it: ``mapping.run``).
 """
 
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Sequence
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from ..messages import Annotation, Frame, Observation3D, WorldHypothesis
-from .config import MapConfig
+from ..messages import Frame, WorldHypothesis
 from .semantic_map import SemanticMap
+
+if TYPE_CHECKING:
+    from ..pipeline.core import Pipeline
 
 MATCH_GATE_M = 0.5  # a mapped object matches a true one of the same class within this distance
 NLL_FLOOR_SIGMA = 0.10  # metres added to every object's spread in the target NLL
@@ -68,9 +71,9 @@ def target_nll(hyps: Sequence[WorldHypothesis], target_class: str, true_xy, boun
 
 @dataclass
 class EvalState:
-    world: object  # WorldSpec
+    world: Any  # WorldSpec
     target_id: str | None
-    nll: list[float] = field(default_factory=list)
+    nll: list[float | None] = field(default_factory=list)
     traj_err: list[float] = field(default_factory=list)
     believed_err: list[float] = field(default_factory=list)
     visible: dict[str, int] = field(default_factory=dict)
@@ -78,6 +81,7 @@ class EvalState:
     detect_s: list[float] = field(default_factory=list)
     reanalysis_s: float = 0.0
     targets: list[tuple[int, str | None]] = field(default_factory=list)  # (first frame, target id) per instruction
+    skipped: int = 0  # frames before the first instruction (the pipeline acts on instructions)
 
 
 def _true_xy(gt) -> np.ndarray | None:
@@ -88,58 +92,49 @@ def _true_xy(gt) -> np.ndarray | None:
 
 def run_map_eval(
     frames: Iterable[Frame],
-    detect_and_lift: Callable[[Frame, Sequence[str]], list[Observation3D]],
+    pipeline: "Pipeline",
+    smap: SemanticMap,
     world,
-    schedule: Sequence[tuple[int, str, Sequence[Annotation], Sequence[str], Sequence[str], str | None]],
+    schedule: Sequence[tuple[int, str, str | None]],
     *,
-    config: MapConfig,
-    seed: int = 0,
     progress: Callable[..., None] | None = None,
-) -> tuple[SemanticMap, EvalState]:
-    """Map ``frames``; ``schedule`` lists instructions as (stamp_ns, text, annotations, detectors,
-    mapped classes, target id). At each instruction the map takes its annotations, and detectors that
-    were not running before are run over the stored keyframes (timed as re-analysis)."""
-    smap = SemanticMap(config, np.random.default_rng(seed))
+) -> EvalState:
+    """Step ``pipeline`` (whose map is ``smap``) over ``frames``; ``schedule`` lists instructions as
+    (stamp_ns, text, target id), each given to ``Pipeline.instruct`` at the first frame at or after its
+    stamp (annotations, detector selection and AP's re-analysis of stored keyframes happen there, as in
+    replay). Frames before the first instruction are counted in ``skipped``, not mapped."""
     st = EvalState(world, None)
     pending = sorted(schedule, key=lambda s: s[0])
-    detectors: tuple[str, ...] = ()
-    mapped: set[str] = set()
     for frame in frames:
         while pending and pending[0][0] <= frame.stamp_ns:
-            _, _text, anns, dets, classes, target = pending.pop(0)
-            new_classes = set(classes) - mapped
-            smap.annotate(anns)  # annotations accumulate over instructions, as in the pipeline
-            if new_classes and len(smap.keyframes):
-                dset = tuple(dets)
-                st.reanalysis_s += smap.reanalyze(lambda f, d=dset: detect_and_lift(f, d), new_classes)
-            detectors, mapped = tuple(dets), set(classes)
+            stamp, text, target = pending.pop(0)
+            st.reanalysis_s += pipeline.instruct(text, max(int(stamp), 0)).reanalysis_s
             st.target_id = target if target is not None else st.target_id
             if target is not None:
                 st.targets.append((smap.frames, target))
-        t0 = time.perf_counter()
-        obs = detect_and_lift(frame, detectors) if detectors else []
-        t1 = time.perf_counter()
-        smap.predict(frame.base_pose, frame.stamp_ns)
-        smap.observe(frame, obs, mapped)
-        st.update_s.append(time.perf_counter() - t1)
-        st.detect_s.append(t1 - t0)
+        if progress:
+            progress(1)
+        if pipeline.grounding is None:
+            st.skipped += 1
+            continue
+        res = pipeline.step(frame)
+        t = res.timings_s
+        st.update_s.append(t.get("predict", 0.0) + t.get("map", 0.0))
+        st.detect_s.append(t.get("detect", 0.0) + t.get("lift", 0.0))
         gt = frame.ground_truth
         for v in (gt or {}).get("visible", []):
             st.visible[v["id"]] = max(st.visible.get(v["id"], 0), int(v.get("pixels", 0)))
         txy = _true_xy(gt)
-        if txy is not None:
-            best = int(np.argmax(smap.weights()))
-            est = np.asarray(smap.robot_pose(best).translation[:2])
+        if txy is not None and res.robot_pose is not None:
+            est = np.asarray(res.robot_pose.translation[:2])  # the top world's pose estimate
             st.traj_err.append(float(np.linalg.norm(est - txy)))
             st.believed_err.append(float(np.linalg.norm(np.asarray(frame.base_pose.translation[:2]) - txy)))
         if st.target_id is not None and world is not None:
-            t = world.object(st.target_id)
-            st.nll.append(target_nll(smap.hypotheses(), t.class_name, t.position, config.bounds))
+            obj = world.object(st.target_id)
+            st.nll.append(target_nll(res.hypotheses, obj.class_name, obj.position, smap.config.bounds))
         else:
-            st.nll.append(None)  # no instruction (no target) yet: keeps the list aligned with frames
-        if progress:
-            progress(1)
-    return smap, st
+            st.nll.append(None)  # no target yet: keeps the list aligned with the mapped frames
+    return st
 
 
 def summarize(smap: SemanticMap, st: EvalState, mapped_classes: set[str]) -> dict:
@@ -168,6 +163,7 @@ def summarize(smap: SemanticMap, st: EvalState, mapped_classes: set[str]) -> dic
 
     return {
         "frames": smap.frames,
+        "skipped_frames": st.skipped,
         "particles": len(smap.particles),
         "mapped_classes": sorted(mapped_classes),
         "objects": {

@@ -205,3 +205,32 @@ def oracle_observations_gt(world, frame, classes: Iterable[str], rng, *, min_pix
         out.append(Observation3D(o.class_name, score, p + rng.normal(0.0, s, 3), np.asarray(o.size, dtype=float),
                                  np.eye(3) * s * s, frame.stamp_ns, rng_m, cam, det, int(v.get("pixels", 0))))
     return out
+
+
+class TruthLifter:
+    """A lifter (``pipeline.stages.Lifter``) that puts each detection of a visible object at its true
+    centre plus noise, in the frame's believed map (``oracle_observations_gt``): perfect association,
+    so map tests driven through the pipeline measure the map apart from the depth lifting."""
+
+    def __init__(self, world: Any, rng: np.random.Generator, *, sigma: tuple[float, float] = (0.02, 0.01)) -> None:
+        self.world, self.rng, self.sigma = world, rng, sigma
+
+    def lift(self, frame: Frame, detections: Sequence[Detection]) -> list[Observation3D]:
+        gt = frame.ground_truth or {}
+        if not detections or "camera_pose" not in gt:
+            return []
+        by_box = {(v["class"], tuple(float(b) for b in v["box"])): v for v in gt.get("visible", ())}
+        to_believed = frame.camera_pose @ Transform.from_pose7(gt["camera_pose"]).inverse()
+        cam = np.asarray(frame.camera_pose.translation, dtype=float)
+        out = []
+        for det in detections:
+            v = by_box.get((det.class_name, tuple(float(b) for b in det.box)))
+            o = self.world.by_id.get(v["id"]) if v is not None else None
+            if o is None:
+                continue
+            p = to_believed.apply(np.asarray(o.position, dtype=float))
+            rng_m = float(np.linalg.norm(p - cam))
+            s = self.sigma[0] + self.sigma[1] * rng_m
+            out.append(Observation3D(o.class_name, det.score, p + self.rng.normal(0.0, s, 3), np.asarray(o.size, dtype=float),
+                                     np.eye(3) * s * s, frame.stamp_ns, rng_m, cam, det, int(v.get("pixels", 0))))
+        return out

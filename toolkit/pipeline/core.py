@@ -5,37 +5,37 @@
 keyframes when AP now needs classes it never ran, and put the annotations into the map.
 
 ``step(frame) -> StepResult``: odometry into the map, detection with the active detectors, 2D -> 3D
-lifting, mapping, localization (the top particle's pose) and the occupancy grid from the scan,
-behavior inference in every particle's world, the policy and a reachable goal next to the chosen target. Every stage is timed (``toolkit.timing``); the step's own wall
-time is the ``cycle`` timing, the perception loop period of Table 1.
+lifting, mapping, localization (the top world's pose) and the occupancy grid from the scan, behavior
+inference in every particle's world, and the policy (a reachable goal next to the chosen target).
+Every stage is timed (``toolkit.timing``); the step's own wall time is the ``cycle`` timing, the
+perception loop period of Table 1.
 
-No stage knows which source feeds it; the stages are passed in (or loaded with their defaults), so
-tests can hand in small ones.
+No stage knows which source feeds it. The stages are typed by the Protocols of
+``toolkit.pipeline.stages`` and passed in (or loaded with their defaults), so tests, the oracle
+ablation and ``aptk map eval`` (with ``NullPolicy``) hand in their own.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
-from typing import Any, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence, TypeVar
 
 import numpy as np
 
 from ..config import RunConfig
 from ..errors import AptkError
 from ..messages import Behavior, Frame, StepResult, WorldHypothesis
-from ..planning.astar import path_distances
-from ..planning.executive import planning_mask
-from ..planning.goals import ViewGeometry, goal_near
+from ..planning.goals import ViewGeometry
 from ..planning.grid import OccupancyGrid
-from ..planning.policy import Candidate, aggregate, choose
+from ..planning.policy import Candidate
 from ..timing import StageTimer
+from ..transforms import Transform
+from .policies import LOOKED_RADIUS_M, GoalPolicy
+from .stages import DetectorBank, Grounder, Grounding, Lifter, Policy, WorldModel
 
-
-UNREACHABLE_FACTOR = 2.0  # psi's distance to a goal no known path reaches: this times the straight line
-LOOKED_RADIUS_M = 0.6
-LOOKED_DISCOUNT = 0.5
+T = TypeVar("T")
 
 
 class PipelineError(AptkError):
@@ -48,13 +48,15 @@ class InstructResult:
 
     stamp_ns: int
     text: str
-    grounding: Any
+    grounding: Grounding
     detectors: tuple[str, ...]
     mapped_classes: frozenset[str]
     uncovered: frozenset[str]
     reanalyzed_classes: frozenset[str]
     reanalysis_s: float
     timings_s: dict[str, float] = field(default_factory=dict)
+    reanalysis_frames: int = 0  # stored keyframes the new detectors ran over
+    reanalysis_detectors: tuple[str, ...] = ()
 
 
 def grid_resolution_for(bounds: Sequence[float], max_cells: int = 40_000) -> float:
@@ -64,27 +66,34 @@ def grid_resolution_for(bounds: Sequence[float], max_cells: int = 40_000) -> flo
 
 
 class Pipeline:
-    """See the module docstring. ``world_bounds`` = (xmin, ymin, xmax, ymax) of the map frame."""
+    """See the module docstring. ``world_bounds`` = (xmin, ymin, xmax, ymax) of the map frame.
 
-    def __init__(self, config: RunConfig, world_bounds: Sequence[float], *, grounder=None, bank=None, lifter=None,
-                 semantic_map=None, sensing_range: float | None = None, view: ViewGeometry | None = None,
+    Stages left out are loaded with their defaults: the trained language models and detector bank,
+    the depth lifter, a ``SemanticMap`` configured from ``config`` and the ``GoalPolicy``."""
+
+    def __init__(self, config: RunConfig, world_bounds: Sequence[float], *, grounder: Grounder[Any] | None = None,
+                 bank: DetectorBank | None = None, lifter: Lifter | None = None, semantic_map: WorldModel | None = None,
+                 policy: Policy | None = None, sensing_range: float | None = None, view: ViewGeometry | None = None,
                  grid: OccupancyGrid | None = None, localize_with_map: bool = True, warm_up: bool = True) -> None:
         self.config = config
-        self.bounds = tuple(float(b) for b in world_bounds)
+        b = tuple(float(v) for v in world_bounds)
+        if len(b) != 4:
+            raise PipelineError(f"world_bounds must be (xmin, ymin, xmax, ymax), got {tuple(world_bounds)}")
+        self.bounds: tuple[float, float, float, float] = (b[0], b[1], b[2], b[3])
         self.sensing_range = float(config.sensing_range_m or sensing_range or 4.5)
         self.timer = StageTimer()
         if grounder is None:
-            from ..nlu.grounder import Grounder
+            from ..nlu.grounder import Grounder as TrainedGrounder
 
-            grounder = Grounder.load()
+            grounder = TrainedGrounder.load()
         if bank is None:
-            from ..perception.bank import DetectorBank
+            from ..perception.bank import DetectorBank as TrainedBank
 
-            bank = DetectorBank.load()
+            bank = TrainedBank.load()
         if lifter is None:
-            from ..perception.lift import Lifter
+            from ..perception.lift import Lifter as DepthLifter
 
-            lifter = Lifter(max_range=self.sensing_range, size_evidence=getattr(bank, "size_evidence", None))
+            lifter = DepthLifter(max_range=self.sensing_range, size_evidence=bank.size_evidence)
         if semantic_map is None:
             from ..mapping.config import MapConfig
             from ..mapping.semantic_map import SemanticMap
@@ -93,12 +102,17 @@ class Pipeline:
                            sensing_range=self.sensing_range, bounds=self.bounds,
                            keyframe_stride=config.keyframe_stride, keyframe_capacity=config.keyframe_capacity)
             semantic_map = SemanticMap(mc, np.random.default_rng(config.seed))
-        self.grounder, self.bank, self.lifter, self.map = grounder, bank, lifter, semantic_map
+        self.grounder: Grounder[Any] = grounder
+        self.bank: DetectorBank = bank
+        self.lifter: Lifter = lifter
+        self.map: WorldModel = semantic_map
         self.view = view or ViewGeometry()
         self.localize_with_map = localize_with_map
-        self.robot_pose = None
+        self.robot_pose: Transform | None = None
         self.grid = grid or OccupancyGrid(self.bounds, grid_resolution_for(self.bounds))
-        self.grounding = None
+        self.bumps: list[tuple[float, float]] = []  # shared with the executive (places it bumped into something)
+        self.policy: Policy = policy if policy is not None else GoalPolicy(self.grid, self.view, self.bumps)
+        self.grounding: Grounding | None = None
         self.instructions: list[InstructResult] = []
         self.detectors: tuple[str, ...] = ()
         self.mapped_classes: frozenset[str] = frozenset()
@@ -110,9 +124,6 @@ class Pipeline:
         self.steps = 0
         if warm_up:
             self._warm_up()
-        self.looked: list[tuple[float, float]] = []
-        self.bumps: list[tuple[float, float]] = []  # shared with the executive (places it bumped into something)
-        self.viewpoints: list[tuple[tuple[float, float], tuple[float, float]]] = []
 
     @property
     def mode(self) -> str:
@@ -120,14 +131,14 @@ class Pipeline:
 
     # -- instructions --------------------------------------------------------------------------------
     def instruct(self, text: str | None, stamp_ns: int, *, tree: str | None = None) -> InstructResult:
+        from ..perception.select import select_detectors
+
         t: dict[str, float] = {}
         with self.timer.stage("language"):
             t0 = time.perf_counter()
             grounding = self.grounder.ground(text, tree) if tree is not None else self.grounder.ground(text)
             t["language"] = time.perf_counter() - t0
         needed = frozenset(grounding.detectors)
-        from ..perception.select import select_detectors
-
         if self.mode == "ep":
             detectors = tuple(self.bank.names)
             mapped = frozenset(c for d in self.bank.detectors for c in d.classes)
@@ -136,17 +147,19 @@ class Pipeline:
             sel = select_detectors(self.bank, needed)
             detectors, mapped, uncovered = sel.detectors, frozenset(sel.covered), frozenset(sel.uncovered)
         new = mapped - self.ran_classes
-        spent, reanalyzed = 0.0, frozenset()
-        if new and self.steps > 0 and len(getattr(self.map, "keyframes", ())) > 0:
+        spent, reanalyzed = 0.0, frozenset[str]()
+        re_frames, sub = 0, ()
+        if new and self.steps > 0 and len(self.map.keyframes) > 0:
             # Detectors for these classes never ran: look for them in the stored past frames (AP only;
             # EP ran everything from the start, so it has nothing new).
             sub = select_detectors(self.bank, new).detectors
 
-            def detect_and_lift(frame: Frame, names=sub, classes=new):
+            def detect_and_lift(frame: Frame, names: tuple[str, ...] = sub, classes: frozenset[str] = new):
                 dets = [d for d in self.bank.detect(frame.rgb, names) if d.class_name in classes]
                 return self.lifter.lift(frame, dets) if dets else []
 
             with self.timer.stage("reanalysis"):
+                re_frames = len(self.map.keyframes)  # none has seen the new classes: they never ran
                 spent = float(self.map.reanalyze(detect_and_lift, set(new)))
             t["reanalysis"] = spent
             self.reanalysis_s += spent
@@ -157,22 +170,23 @@ class Pipeline:
             t["annotate"] = time.perf_counter() - t0
         self.ran_classes = self.ran_classes | mapped
         self.grounding, self.detectors, self.mapped_classes = grounding, detectors, mapped
-        res = InstructResult(int(stamp_ns), grounding.text if getattr(grounding, "text", None) else (text or ""), grounding,
-                             detectors, mapped, uncovered, reanalyzed, spent, t)
+        res = InstructResult(int(stamp_ns), grounding.text or (text or ""), grounding,
+                             detectors, mapped, uncovered, reanalyzed, spent, t, re_frames, tuple(sub) if reanalyzed else ())
         self.instructions.append(res)
         return res
 
     # -- frames --------------------------------------------------------------------------------------
-    def step(self, frame: Frame, *, odom_pose=None) -> StepResult:
+    def step(self, frame: Frame, *, odom_pose: Transform | None = None) -> StepResult:
         """One perception cycle on ``frame``. ``odom_pose`` is the wheel odometry (odom <- base_link) when
         the source has it apart from the frame's map-frame belief; otherwise ``frame.base_pose`` serves."""
-        if self.grounding is None:
+        grounding = self.grounding
+        if grounding is None:
             raise PipelineError("Pipeline.step called before any instruction; call instruct(text, stamp_ns) first")
         tm = self.timer
         t: dict[str, float] = {}
         c0 = time.perf_counter()
 
-        def run(name: str, fn):
+        def run(name: str, fn: Callable[[], T]) -> T:
             t0 = time.perf_counter()
             with tm.stage(name):
                 out = fn()
@@ -187,34 +201,14 @@ class Pipeline:
         hyps = run("hypotheses", lambda: list(self.map.hypotheses()))
         top = max(hyps, key=lambda h: h.weight) if hyps else None
         robot = self._localize(frame, top)
-        if frame.scan is not None:
-            run("occupancy", lambda: self.grid.update_scan(frame.scan, robot))
-        per_world = run("behavior", lambda: [(h, self.grounder.behaviors(self.grounding, h)) for h in hyps])
-        rxy = (robot.translation[0], robot.translation[1])
-
-        def policy():
-            cands = self._discount_looked(aggregate(per_world))
-            # The executive's obstacle mask (lidar grid, mapped objects, bumps) and path lengths from the
-            # robot: goals must be reachable, and psi's distance is the path length.
-            seen = [o for o in top.objects if not o.is_predicted] if top is not None else []
-            blocked = planning_mask(self.grid, seen, self.bumps, free_at=rxy)
-            start = self.grid.to_cell(*rxy)
-            reach = path_distances(blocked, start)
-            res = self.grid.resolution
-
-            def goal_of(o):
-                return goal_near(o, rxy, self.grid, view=self.view, avoid=self._tried(o), blocked=blocked,
-                                 reach=reach)
-
-            def distance(goal):
-                cell = self.grid.to_cell(goal[0], goal[1])
-                steps = reach[cell] if self.grid.contains(goal[0], goal[1]) else -1
-                return steps * res if steps >= 0 else UNREACHABLE_FACTOR * math.dist(rxy, goal[:2])
-
-            best = choose(cands, rxy, goal_of, distance)
-            return cands, best
-
-        cands, best = run("policy", policy)
+        scan = frame.scan
+        if scan is not None:
+            run("occupancy", lambda: self.grid.update_scan(scan, robot))
+        if self.policy.infers_behaviors:
+            per_world = run("behavior", lambda: [(h, self.grounder.behaviors(grounding, h)) for h in hyps])
+        else:
+            per_world = []
+        cands, best = run("policy", lambda: self.policy.choose(per_world, robot, top))
         t["cycle"] = time.perf_counter() - c0
         self.hypotheses, self.candidates, self.best = hyps, cands, best
         self.steps += 1
@@ -227,13 +221,13 @@ class Pipeline:
                           detected_objects=sum(1 for o in top.objects if not o.is_predicted) if top else 0,
                           predicted_objects=sum(1 for o in top.objects if o.is_predicted) if top else 0,
                           effective_sample_size=float(self.map.effective_sample_size()),
-                          grounding_text=self.grounding.text)
+                          grounding_text=grounding.text)
 
     def _warm_up(self) -> None:
         """Start-up work a robot does before the first command, so no run pays it inside a timed cycle
         (and AP and EP compare fairly): open every detector's ONNX session and run it once (the first
         inference allocates), build the parser's tables."""
-        names = tuple(getattr(self.bank, "names", ()))
+        names = tuple(self.bank.names)
         if names:
             self.bank.detect(np.zeros((self.config.image_height, self.config.image_width, 3), np.uint8), names)
         try:
@@ -241,48 +235,25 @@ class Pipeline:
         except AptkError:
             pass
 
-    def _localize(self, frame: Frame, top: WorldHypothesis | None):
-        """map <- base_link the rest of the cycle works in: the top particle's pose estimate when the map
-        keeps one (its objects live in that frame, corrected for odometry drift), else the frame's."""
-        if self.localize_with_map and top is not None and hasattr(self.map, "robot_pose"):
+    def _localize(self, frame: Frame, top: WorldHypothesis | None) -> Transform:
+        """map <- base_link the rest of the cycle works in: the top world's pose estimate (its objects live
+        in that frame, corrected for odometry drift), or the frame's with ``localize_with_map`` off."""
+        if self.localize_with_map and top is not None:
             return top.robot_pose
         return frame.base_pose
 
     def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None) -> None:
         """The executive looked at a target's place for a while without the map confirming (or refuting)
-        it, or could not get to its goal: behaviors targeting that place are discounted by
-        ``LOOKED_DISCOUNT`` from now on, and goals there avoid ``viewpoint`` (a safety net beside the
-        map's own negative evidence, for places the camera cannot see into from where it stood, and for
-        false detections). The map gives the place up (``SemanticMap.give_up``): its hypotheses and
-        uncertain landmarks there are refuted and re-sampled elsewhere."""
-        self.looked.append((float(xy[0]), float(xy[1])))
-        give_up = getattr(self.map, "give_up", None)
-        if give_up is not None:
-            give_up(xy, LOOKED_RADIUS_M)
-        if viewpoint is not None:
-            self.viewpoints.append(((float(xy[0]), float(xy[1])), (float(viewpoint[0]), float(viewpoint[1]))))
-
-    def _tried(self, o) -> list[tuple[float, float]]:
-        if not self.viewpoints:
-            return []
-        return [vp for place, vp in self.viewpoints if math.dist(place, o.position[:2]) < LOOKED_RADIUS_M]
-
-    def _discount_looked(self, cands: list[Candidate]) -> list[Candidate]:
-        if not self.looked:
-            return cands
-        out = []
-        for c in cands:
-            n = sum(1 for p in self.looked if math.dist(p, c.target.position[:2]) < LOOKED_RADIUS_M)
-            if n:
-                c = replace(c, probability=c.probability * LOOKED_DISCOUNT**n)
-            out.append(c)
-        out.sort(key=lambda c: -c.probability)
-        return out
+        it, or could not get to its goal: the policy discounts behaviors targeting that place from now on
+        and avoids ``viewpoint`` for goals there (a safety net beside the map's own negative evidence, for
+        places the camera cannot see into from where it stood, and for false detections); the map gives
+        the place up (``SemanticMap.give_up``): its hypotheses and uncertain landmarks there are refuted
+        and re-sampled elsewhere."""
+        self.policy.mark_looked(xy, viewpoint)
+        self.map.give_up(xy, LOOKED_RADIUS_M)
 
     def top_world(self) -> WorldHypothesis | None:
         return max(self.hypotheses, key=lambda h: h.weight) if self.hypotheses else None
 
     def close(self) -> None:
-        close = getattr(self.bank, "close", None)
-        if close:
-            close()
+        self.bank.close()

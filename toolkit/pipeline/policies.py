@@ -1,0 +1,97 @@
+"""The policy stages: the paper's goal policy for robots, and a null policy for tools that only map.
+
+``GoalPolicy.choose``: beta* = argmax psi(d) P(beta) (``planning.policy``) over the behaviors of every
+world, d the path length to a reachable goal next to the target on the executive's obstacle mask
+(lidar grid, mapped objects, places it bumped into). Places the executive looked at without the
+map settling them are discounted (``mark_looked``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+from ..messages import WorldHypothesis, WorldObject
+from ..planning.astar import path_distances
+from ..planning.executive import planning_mask
+from ..planning.goals import ViewGeometry, goal_near
+from ..planning.grid import OccupancyGrid
+from ..planning.policy import Candidate, aggregate, choose
+from ..transforms import Transform
+from .stages import PerWorld
+
+UNREACHABLE_FACTOR = 2.0  # psi's distance to a goal no known path reaches: this times the straight line
+LOOKED_RADIUS_M = 0.6  # a behavior's target this close to a looked-at place is discounted
+LOOKED_DISCOUNT = 0.5  # per look: a place looked at twice keeps a quarter of its probability
+
+
+class GoalPolicy:
+    """The paper's policy with goals the executive can reach. ``bumps`` is shared with the executive."""
+
+    infers_behaviors = True
+
+    def __init__(self, grid: OccupancyGrid, view: ViewGeometry | None = None,
+                 bumps: list[tuple[float, float]] | None = None) -> None:
+        self.grid = grid
+        self.view = view or ViewGeometry()
+        self.looked: list[tuple[float, float]] = []
+        self.bumps = bumps if bumps is not None else []  # places the executive bumped into something
+        self.viewpoints: list[tuple[tuple[float, float], tuple[float, float]]] = []
+
+    def choose(self, per_world: PerWorld, robot: Transform,
+               top: WorldHypothesis | None) -> tuple[list[Candidate], Candidate | None]:
+        rxy = (robot.translation[0], robot.translation[1])
+        cands = self._discount_looked(aggregate(per_world))
+        # Goals must be reachable on the executive's obstacle mask, and psi's distance is the path length.
+        seen = [o for o in top.objects if not o.is_predicted] if top is not None else []
+        blocked = planning_mask(self.grid, seen, self.bumps, free_at=rxy)
+        start = self.grid.to_cell(*rxy)
+        reach = path_distances(blocked, start)
+        res = self.grid.resolution
+
+        def goal_of(o: WorldObject) -> tuple[float, float, float]:
+            return goal_near(o, rxy, self.grid, view=self.view, avoid=self._tried(o), blocked=blocked, reach=reach)
+
+        def distance(goal: tuple[float, float, float]) -> float:
+            cell = self.grid.to_cell(goal[0], goal[1])
+            steps = reach[cell] if self.grid.contains(goal[0], goal[1]) else -1
+            return steps * res if steps >= 0 else UNREACHABLE_FACTOR * math.dist(rxy, goal[:2])
+
+        return cands, choose(cands, rxy, goal_of, distance)
+
+    def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None) -> None:
+        """Behaviors targeting ``xy`` are discounted by ``LOOKED_DISCOUNT`` from now on, and goals there
+        avoid ``viewpoint``."""
+        self.looked.append((float(xy[0]), float(xy[1])))
+        if viewpoint is not None:
+            self.viewpoints.append(((float(xy[0]), float(xy[1])), (float(viewpoint[0]), float(viewpoint[1]))))
+
+    def _tried(self, o: WorldObject) -> list[tuple[float, float]]:
+        if not self.viewpoints:
+            return []
+        return [vp for place, vp in self.viewpoints if math.dist(place, o.position[:2]) < LOOKED_RADIUS_M]
+
+    def _discount_looked(self, cands: list[Candidate]) -> list[Candidate]:
+        if not self.looked:
+            return cands
+        out = []
+        for c in cands:
+            n = sum(1 for p in self.looked if math.dist(p, c.target.position[:2]) < LOOKED_RADIUS_M)
+            if n:
+                c = replace(c, probability=c.probability * LOOKED_DISCOUNT**n)
+            out.append(c)
+        out.sort(key=lambda c: -c.probability)
+        return out
+
+
+class NullPolicy:
+    """Chooses nothing and needs no behaviors: the pipeline maps and localizes only (``aptk map eval``)."""
+
+    infers_behaviors = False
+
+    def choose(self, per_world: PerWorld, robot: Transform,
+               top: WorldHypothesis | None) -> tuple[list[Candidate], Candidate | None]:
+        return [], None
+
+    def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None) -> None:
+        return None
