@@ -11,6 +11,7 @@ import argparse
 import importlib
 import sys
 
+from .atomic import output_oserror
 from .errors import AptkError
 
 # (module with register(), ...) in the order ``aptk --help`` lists them.
@@ -61,6 +62,12 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as e:  # the file system refused a write (full disk, read-only, a folder in the way)
+        err = output_oserror(e)
+        if err is None:
+            raise
+        print(f"aptk: error: {err}", file=sys.stderr)
+        return err.exit_code
     return int(rc or 0)
 
 

@@ -44,3 +44,11 @@ class ModelError(AptkError):
 
 class PerceptionError(AptkError):
     """A detector, bank config or detector input is invalid."""
+
+
+class OutputError(AptkError):
+    """An output path cannot be written (a folder where a file goes, read-only, full disk, exists without --force)."""
+
+
+class IntegrityError(ModelError):
+    """A model or data file does not match the checksum its metadata records, or holds NaN/inf weights."""

@@ -232,9 +232,10 @@ def write_mcap(path: Path, *, ros: int = 2, chunk_size: int = 64 * 1024, **kw) -
 
 
 def opts(**kw):
-    """IngestOptions for tests: quiet, two encoder threads."""
+    """IngestOptions for tests: quiet, two encoder threads, datasets without frames kept."""
     from toolkit.ingest.core import IngestOptions
 
     kw.setdefault("quiet", True)
     kw.setdefault("workers", 2)
+    kw.setdefault("allow_empty", True)  # many fixtures have no camera; the refusal is tested on its own
     return IngestOptions(**kw)

@@ -113,5 +113,8 @@ def test_drop_policy_counts_missing_partners(tmp_path, monkeypatch):
     s = ingest([p], tmp_path / "ds2", synth.opts(policy=loose))
     assert s.frames == 20 and Dataset.open(tmp_path / "ds2").info["sync"]["skew"]["depth"]["max_ns"] == 200 * MS
     tight = SyncPolicy(max_pose_skew_ns=5 * MS, max_depth_skew_ns=250 * MS)  # camera is 7 ms from every TF sample
-    s = ingest([p], tmp_path / "ds3", synth.opts(policy=tight))
+    with pytest.raises(IngestError, match="all 20 RGB messages were dropped"):  # an empty dataset is refused...
+        ingest([p], tmp_path / "ds3", synth.opts(policy=tight, allow_empty=False))
+    assert not (tmp_path / "ds3").exists()
+    s = ingest([p], tmp_path / "ds3", synth.opts(policy=tight, allow_empty=True))  # ...unless asked for
     assert s.frames == 0 and s.dropped["odom_skew"] == 20

@@ -131,7 +131,7 @@ def test_no_needed_roles_lists_topics(thirdparty, tmp_path):
 def test_talker_bags_ingest_with_a_mapped_role(thirdparty, tmp_path):
     got = {}
     for storage in ("talker_mcap", "talker_sqlite3"):
-        ingest([thirdparty / "rosbag2" / storage], tmp_path / storage, synth.opts(topics={"instruction": "/topic"}))
+        ingest([thirdparty / "rosbag2" / storage], tmp_path / storage, synth.opts(topics={"instruction": "/topic"}, allow_empty=True))
         got[storage] = Dataset.open(tmp_path / storage).instructions()
     assert len(got["talker_mcap"]) == 10 and got["talker_mcap"] == got["talker_sqlite3"]
     assert got["talker_mcap"][0][1] == "Hello, world! 0"
@@ -147,7 +147,9 @@ def test_malformed_image_is_skipped_and_counted(thirdparty, logs, tmp_path):
     rs = thirdparty / "rosbags-rs" / "test_bag_mcap"
     with pytest.raises(IngestError, match="role rgb is ambiguous.*compressed_image.*sensor_msgs/image"):
         ingest([rs], tmp_path / "rs", synth.opts())
-    s = ingest([rs], tmp_path / "rs", synth.opts(topics={"rgb": "/test/sensor_msgs/image"}))
+    with pytest.raises(IngestError, match="every camera message of /test/sensor_msgs/image was skipped"):
+        ingest([rs], tmp_path / "rs", synth.opts(topics={"rgb": "/test/sensor_msgs/image"}, allow_empty=False))
+    s = ingest([rs], tmp_path / "rs", synth.opts(topics={"rgb": "/test/sensor_msgs/image"}, allow_empty=True))
     info = Dataset.open(tmp_path / "rs").info
     assert info["skipped"]["rgb"] == {"bad_size": 2}
     assert info["profile"]["roles"]["odometry"]["how"] == "auto"
@@ -179,7 +181,7 @@ def test_out_of_order_duplicates_and_jumps_are_reported(tmp_path, monkeypatch):
 
 
 def test_sim_time_header_stamps_detected(thirdparty, tmp_path):
-    s = ingest([thirdparty / "evo" / "nav2_turtlebot.mcap"], tmp_path / "ds", synth.opts())
+    s = ingest([thirdparty / "evo" / "nav2_turtlebot.mcap"], tmp_path / "ds", synth.opts(allow_empty=True))
     info = Dataset.open(tmp_path / "ds").info
     assert s.frames == 0 and info["streams"]["odometry"]["rows"] == 2639
     off = info["clocks"]["log_minus_header_ns"]["odometry"]

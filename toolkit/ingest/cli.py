@@ -28,6 +28,8 @@ def register(sub) -> None:
     p.add_argument("--no-interpolate", action="store_true", help="nearest pose sample instead of interpolation")
     p.add_argument("--allow-missing-depth", action="store_true", help="keep frames without a depth match")
     p.add_argument("--workers", type=int, default=0, help="image encoder threads (default: one per core)")
+    p.add_argument("--allow-empty", action="store_true",
+                   help="write the dataset even when it has no frames (no camera topic, or every frame dropped)")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
@@ -40,9 +42,9 @@ def _run(args: argparse.Namespace) -> int:
     from .sync import MS, SyncPolicy
 
     policy = SyncPolicy(
-        max_depth_skew_ns=int(args.max_depth_skew_ms * MS),
-        max_pose_skew_ns=int(args.max_pose_skew_ms * MS),
-        max_scan_skew_ns=int(args.max_scan_skew_ms * MS),
+        max_depth_skew_ns=_skew_ns("--max-depth-skew-ms", args.max_depth_skew_ms, MS),
+        max_pose_skew_ns=_skew_ns("--max-pose-skew-ms", args.max_pose_skew_ms, MS),
+        max_scan_skew_ns=_skew_ns("--max-scan-skew-ms", args.max_scan_skew_ms, MS),
         require_depth=not args.allow_missing_depth,
         interpolate=not args.no_interpolate,
     )
@@ -56,9 +58,20 @@ def _run(args: argparse.Namespace) -> int:
         mcap=args.mcap,
         quiet=args.quiet,
         workers=args.workers,
+        allow_empty=args.allow_empty,
         command=["aptk", *sys.argv[1:]] if sys.argv and sys.argv[0].endswith("aptk") else None,
     )
     summary = ingest([Path(p) for p in args.logs], Path(args.out), opts)
     for line in summary.lines():
         print(line)
     return 0
+
+
+def _skew_ns(flag: str, ms: float, per_ms: int) -> int:
+    import math
+
+    from ..errors import ConfigError
+
+    if not math.isfinite(ms) or ms < 0 or ms > 3.6e6:
+        raise ConfigError(f"{flag} {ms}: give a tolerance in milliseconds, from 0 up to one hour")
+    return int(round(ms * per_ms))

@@ -8,6 +8,7 @@ chunk at a time, so memory stays at one chunk; a damaged chunk is named by its b
 from __future__ import annotations
 
 import struct
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO, Iterator
@@ -111,6 +112,8 @@ class McapFile:
                 raise ValueError(f"unknown chunk compression {comp!r}")
             if len(data) != usize:
                 raise ValueError(f"chunk decompresses to {len(data)} bytes, its header says {usize}")
+            if _crc and zlib.crc32(data) != _crc:  # 0: the writer computed none
+                raise ValueError("its records do not match the chunk's CRC (the data is damaged)")
         except Exception as e:  # noqa: BLE001 - decompressors raise their own types
             raise _Corrupt(offset, f"chunk at byte {offset} cannot be decompressed: {e}") from None
         mv = memoryview(data)
@@ -218,6 +221,12 @@ class McapFile:
                 return
             except EOFError as e:
                 at = e.args[0]
+                nxt = self._next_chunk(f, at + 1) if self.salvage else None
+                if nxt is not None:  # a damaged record length in the middle: go on at the next intact chunk
+                    self._damaged(at, f"corrupt record at byte {at} (its length runs past the end of the file); "
+                                      f"skipped to the next intact chunk at byte {nxt}", nxt - at, record_damage)
+                    records = self._records(f, nxt)
+                    continue
                 self._damaged(at, f"truncated: the record at byte {at} is incomplete (file ends at byte {self.size})",
                               self.size - at, record_damage)
                 return
@@ -247,6 +256,31 @@ class McapFile:
         elif op == OP_CHANNEL:
             ch = self._channel(c)
             chans.setdefault(ch.cid, ch)
+
+    def _next_chunk(self, f: BinaryIO, start: int) -> int | None:
+        """Offset of the next chunk record at or after ``start`` that parses, decompresses and (when the
+        writer recorded one) matches its CRC; None when there is none."""
+        import mmap
+
+        try:
+            m = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        except (OSError, ValueError):
+            return None
+        with m:
+            q = m.find(b"\x06", start)
+            while q != -1 and q + 9 + 40 <= self.size:
+                (ln,) = struct.unpack_from("<Q", m, q + 1)
+                if 40 <= ln <= self.size - q - 9:
+                    s0, s1, usize, _crc = struct.unpack_from("<QQQI", m, q + 9)
+                    (clen,) = struct.unpack_from("<I", m, q + 9 + 28)
+                    if s0 <= s1 and clen <= 8 and usize < (1 << 34):
+                        try:
+                            list(self._chunk_records(q, m[q + 9 : q + 9 + ln]))
+                            return q
+                        except _Corrupt:
+                            pass
+                q = m.find(b"\x06", q + 1)
+        return None
 
     def _damaged(self, offset: int, what: str, lost: int, record: bool) -> None:
         if not self.salvage:

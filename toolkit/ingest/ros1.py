@@ -240,12 +240,22 @@ class Ros1Bag:
             f.seek(pos)
             try:
                 op, hdr, dlen, hlen = self._read_record_header(f, pos)
-            except EOFError:
-                self._damaged(pos, f"truncated: the record at byte {pos} is incomplete (file ends at byte {self.size})",
-                              self.size - pos, record_damage)
-                return
-            except _Corrupt as e:
-                self._damaged(pos, f"corrupt record at byte {pos}: {e.msg}", stop - pos, record_damage)
+            except (EOFError, _Corrupt) as e:
+                nxt_chunk = self._next_chunk(f, pos + 1, stop) if self.salvage else None
+                if nxt_chunk is not None:  # a damaged header in the middle: the next intact chunk goes on
+                    why = e.msg if isinstance(e, _Corrupt) else "its lengths run past the end of the file"
+                    self._damaged(pos, f"corrupt record header at byte {pos} ({why}); skipped to the next intact "
+                                       f"chunk at byte {nxt_chunk}", nxt_chunk - pos, record_damage)
+                    pos = nxt_chunk
+                    continue
+                if isinstance(e, EOFError) and stop < self.size:
+                    self._damaged(pos, f"corrupt record at byte {pos}: its lengths run past the end of the file "
+                                       f"({self.size} bytes), though the index starts at byte {stop}", stop - pos, record_damage)
+                elif isinstance(e, EOFError):
+                    self._damaged(pos, f"truncated: the record at byte {pos} is incomplete (file ends at byte {self.size})",
+                                  self.size - pos, record_damage)
+                else:
+                    self._damaged(pos, f"corrupt record at byte {pos}: {e.msg}", stop - pos, record_damage)
                 return
             nxt = pos + 8 + hlen + dlen
             if op == OP_CHUNK:
@@ -283,6 +293,35 @@ class Ros1Bag:
                     yield cid, sec * 1_000_000_000 + nsec, memoryview(f.read(dlen)), None
             pos = nxt
 
+    def _next_chunk(self, f: BinaryIO, start: int, stop: int) -> int | None:
+        """Offset of the next chunk record at or after ``start`` whose header parses and whose payload
+        decodes, found by its ``op=0x05`` header field; None when there is none."""
+        import mmap
+
+        try:
+            m = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        except (OSError, ValueError):
+            return None
+        with m:
+            q = m.find(b"\x04\x00\x00\x00op=\x05", start + 4)
+            while q != -1 and q < stop:
+                # the header starts before the op field: at most a few other fields earlier
+                for p in range(max(start, q - 4 - _MAX_HEADER_BEFORE_OP), q - 3):
+                    (hlen,) = _U32.unpack_from(m, p)
+                    if not (q + 8 - (p + 4) <= hlen <= _MAX_HEADER_BEFORE_OP + 64):
+                        continue
+                    try:
+                        f.seek(p)
+                        op, hdr, dlen, _hlen = self._read_record_header(f, p)
+                        if op != OP_CHUNK:
+                            continue
+                        list(self._inner(self._chunk_payload(f, p, hdr, dlen)))
+                    except (EOFError, _Corrupt, ValueError, KeyError, struct.error):
+                        continue
+                    return p
+                q = m.find(b"\x04\x00\x00\x00op=\x05", q + 1)
+        return None
+
     def _damaged(self, offset: int, what: str, lost: int, record: bool) -> None:
         if not self.salvage:
             raise IngestError(f"{self.path}: {what}; pass --salvage to keep what is readable")
@@ -290,6 +329,7 @@ class Ros1Bag:
             self.damage.append(Damage(offset, what, max(0, lost)))
 
 
+_MAX_HEADER_BEFORE_OP = 256  # bytes of other header fields (compression, size) that may precede op
 _MAP_MIN = 256 << 10  # uncompressed chunks at least this large are mapped, not read
 
 

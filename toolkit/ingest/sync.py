@@ -11,6 +11,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..errors import IngestError
+
 MS = 1_000_000
 
 
@@ -25,6 +27,12 @@ class SyncPolicy:
     require_depth: bool = True  # when the log has a depth stream, frames without a depth match are dropped
     require_odometry: bool = True  # when the log has an odometry stream, frames outside it are dropped
     interpolate: bool = True  # poses interpolated between bracketing samples (else the nearest sample)
+
+    def __post_init__(self) -> None:
+        for name in ("max_depth_skew_ns", "max_pose_skew_ns", "max_scan_skew_ns", "max_ground_truth_skew_ns"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise IngestError(f"sync policy: {name} must be a non-negative integer of nanoseconds, got {v!r}")
 
     def to_json(self) -> dict:
         return asdict(self)

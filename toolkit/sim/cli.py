@@ -36,6 +36,7 @@ def register(subparsers) -> None:
     r.add_argument("--lighting", type=float, default=1.0, help="global light level (1.0 = normal)")
     r.add_argument("--compression", default="none", choices=("none", "lz4", "bz2", "zstd"),
                    help="chunk compression (ros1: lz4/bz2; mcap: lz4/zstd)")
+    r.add_argument("--force", action="store_true", help="replace an existing recording at --out (once the new one is complete)")
     r.add_argument("--json", action="store_true", help="print the summary as JSON")
     r.add_argument("--quiet", action="store_true")
     r.set_defaults(func=_record)
@@ -44,6 +45,7 @@ def register(subparsers) -> None:
     w.add_argument("--seed", type=int, required=True)
     w.add_argument("--template", default="indoor", choices=("indoor", "outdoor"))
     w.add_argument("--out", default=None, help="write the YAML here (default: print it)")
+    w.add_argument("--force", action="store_true", help="replace an existing file at --out")
     w.set_defaults(func=_world)
 
     v = sub.add_parser("validate", help="check world files; errors name the file, line and field")
@@ -58,6 +60,7 @@ def register(subparsers) -> None:
     rd.add_argument("--pose", required=True, help="robot pose x,y,yaw (map frame, metres and radians)")
     rd.add_argument("--out", required=True, help="PNG path for the colour image")
     rd.add_argument("--depth-out", default=None, help="PNG path for the depth image (16-bit millimetres)")
+    rd.add_argument("--force", action="store_true", help="replace existing PNG files")
     rd.add_argument("--boxes", action="store_true", help="draw the ground-truth boxes into the colour PNG")
     rd.add_argument("--width", type=int, default=320)
     rd.add_argument("--height", type=int, default=240)
@@ -102,7 +105,7 @@ def _record(args) -> int:
                    height=args.height, compressed=args.compressed, camera_hz=args.camera_hz, odom_hz=args.odom_hz,
                    lidar_hz=args.lidar_hz, speed=args.speed, duration_s=args.duration, max_frames=args.max_frames,
                    noise=not args.no_noise, lighting=args.lighting, jpeg_quality=args.jpeg_quality,
-                   compression=args.compression, quiet=args.quiet)
+                   compression=args.compression, quiet=args.quiet, force=args.force)
     if args.json:
         print(json.dumps(s.to_dict(), indent=2))
     elif not args.quiet:
@@ -118,9 +121,11 @@ def world_yaml(world) -> str:
 
 
 def _world(args) -> int:
-    from ..atomic import write_text_atomic
+    from ..atomic import check_output_path, write_text_atomic
     from .generate import generate_world
 
+    if args.out:
+        check_output_path(args.out, what="--out", force=args.force)
     w = generate_world(args.seed, args.template)
     text = world_yaml(w)
     if args.out:
@@ -169,6 +174,11 @@ def _render(args) -> int:
         raise ConfigError(f"--pose {args.pose!r}: expected x,y,yaw numbers") from None
     if not (16 <= args.width <= MAX_SIZE[0] and 12 <= args.height <= MAX_SIZE[1]):
         raise ConfigError(f"image size {args.width}x{args.height}: up to {MAX_SIZE[0]}x{MAX_SIZE[1]}")
+    from ..atomic import check_output_path
+
+    check_output_path(args.out, what="--out", force=args.force)
+    if args.depth_out:
+        check_output_path(args.depth_out, what="--depth-out", force=args.force)
     world = _load(args)
     r = Renderer(world, default_intrinsics(args.width, args.height), seed=args.seed, noise=not args.no_noise)
     res = r.render(camera_pose_from_base(Transform.from_xy_yaw(x, y, yaw)), lighting=args.lighting)

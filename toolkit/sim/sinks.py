@@ -12,6 +12,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from ..atomic import normal_mode, replace_dir, replace_file, temp_name
 from ..errors import ConfigError
 from .messages_ros import RosMessages
 
@@ -50,7 +51,7 @@ class Ros1Sink(_RosbagsSink):
 
         super().__init__(final)
         self.msgs = RosMessages(1)
-        fd, name = tempfile.mkstemp(prefix=f".{final.name}.tmp-", dir=final.parent)
+        fd, name = tempfile.mkstemp(prefix=temp_name(final), dir=final.parent)
         os.close(fd)
         os.unlink(name)  # the writer wants to create the file itself
         self.tmp = Path(name)
@@ -69,7 +70,7 @@ class Ros1Sink(_RosbagsSink):
 
     def close(self) -> None:
         self.w.close()
-        os.replace(self.tmp, self.final)
+        replace_file(self.tmp, self.final)
 
     def abort(self) -> None:
         try:
@@ -89,7 +90,7 @@ class Ros2McapSink(_RosbagsSink):
         if compression != "none":
             raise ConfigError("--compression is only available for ros1 and mcap recordings")
         self.msgs = RosMessages(2)
-        self.tmpdir = Path(tempfile.mkdtemp(prefix=f".{final.name}.tmp-", dir=final.parent))
+        self.tmpdir = Path(tempfile.mkdtemp(prefix=temp_name(final), dir=final.parent))
         self.tmp = self.tmpdir / final.name  # same name, so the storage file is NAME_0.mcap
         self.w = Writer(self.tmp, version=8, storage_plugin=StoragePlugin.MCAP)
         self.w.open()
@@ -101,9 +102,7 @@ class Ros2McapSink(_RosbagsSink):
 
     def close(self) -> None:
         self.w.close()
-        if self.final.exists():
-            shutil.rmtree(self.final) if self.final.is_dir() else self.final.unlink()
-        os.replace(self.tmp, self.final)
+        replace_dir(self.tmp, self.final)  # the caller checked that an existing final is a bag it may replace
         shutil.rmtree(self.tmpdir, ignore_errors=True)
 
     def abort(self) -> None:
@@ -118,8 +117,9 @@ class McapSink(_Sink):
 
         super().__init__(final)
         self.msgs = RosMessages(2)
-        fd, name = tempfile.mkstemp(prefix=f".{final.name}.tmp-", dir=final.parent)
+        fd, name = tempfile.mkstemp(prefix=temp_name(final), dir=final.parent)
         self.tmp = Path(name)
+        normal_mode(self.tmp)  # 0644 like the bags, not mkstemp's 0600
         self.f = os.fdopen(fd, "wb")
         comp = {"none": CompressionType.NONE, "lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD}.get(compression)
         if comp is None:
@@ -147,7 +147,7 @@ class McapSink(_Sink):
     def close(self) -> None:
         self.w.finish()
         self.f.close()
-        os.replace(self.tmp, self.final)
+        replace_file(self.tmp, self.final)
 
     def abort(self) -> None:
         try:
