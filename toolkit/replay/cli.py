@@ -102,19 +102,12 @@ def open_rerun(args, roots):
     return None
 
 
-def print_tasks(entry) -> None:
-    for i, t in enumerate(entry["tasks"]):
-        status = "-" if t.get("success") is None else ("ok" if t["success"] else "FAILED")
-        tm = f"{t['time_s']:.1f} s" if t.get("time_s") is not None else "n/a"
-        err = f", target error {t['error_m']:.2f} m" if t.get("error_m") is not None else ""
-        print(f"  {entry['mode'].upper()} task {i + 1} {t['text']!r}: {status}, {tm}, {t.get('cycles', 0)} cycles{err}")
-
-
 # -- commands -------------------------------------------------------------------------------------
 
 def cmd_run(args) -> int:
     from .closed_loop import run_closed_loop
     from .compare import ap_ep_table
+    from .report import print_tasks
     from .results import write_results
 
     world = load_world_arg(args)

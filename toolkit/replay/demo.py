@@ -14,16 +14,15 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
-SAMPLE_LOG = REPO / "logs" / "sample-indoor.bag"
+from ..resources import data_path
+
+SAMPLE_LOG = data_path("logs", "sample-indoor.bag")  # in a source checkout; an installed wheel records one
 WORLD = "indoor-controlled"
 
 
 def _dataset_cls():
-    try:
-        from ..dataset import Dataset  # type: ignore[attr-defined]
-    except ImportError:
-        from ..dataset.reader import Dataset
+    from ..dataset import Dataset
+
     return Dataset
 
 
@@ -35,6 +34,7 @@ def demo(out: Path, *, particles: int | None = None, seed: int = 0, quiet: bool 
     from .closed_loop import run_closed_loop
     from .compare import ap_ep_table
     from .open_loop import replay
+    from .report import print_tasks
     from .results import write_results
 
     out.mkdir(parents=True, exist_ok=True)
@@ -83,8 +83,6 @@ def demo(out: Path, *, particles: int | None = None, seed: int = 0, quiet: bool 
     write_results(out / "replay.json", [rep.entry])
     print(f"[5/5] {world.name}: Table 1 for this run (paper's columns for reference)")
     print(ap_ep_table(entries, paper="controlled"))
-    from .cli import print_tasks
-
     for e in entries:
         print_tasks(e)
     print(f"wrote {j}, {pq} and {out / 'demo.rrd'} (open it with: rerun {out / 'demo.rrd'}) in {time.perf_counter() - t_all:.0f} s")

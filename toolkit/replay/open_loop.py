@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import re
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from ..config import RunConfig
 from ..errors import ConfigError
 from ..progress import progress_bar
 from .metrics import RunMetrics, TaskRecord
+from .results import run_entry
 
 _INSTR = re.compile(r"^\s*t\s*=\s*([0-9]*\.?[0-9]+)\s*:\s*(.+)$")
 
@@ -37,8 +38,6 @@ class ReplayRun:
     entry: dict[str, Any]
     wall_s: float
     log_s: float
-    skipped: int = 0
-    steps: list = field(default_factory=list)
 
 
 def dataset_bounds(ds, margin: float) -> tuple[float, float, float, float]:
@@ -71,7 +70,6 @@ def replay(ds, config: RunConfig, *, instructions: list[tuple[float, str]] | Non
     period_ns = int(1e9 / perception_hz) if perception_hz > 0 else 0
     first_ns = None
     last_taken = None
-    skipped = 0
     wall0 = time.perf_counter()
     last_ns = None
     last_logged = None
@@ -120,17 +118,9 @@ def replay(ds, config: RunConfig, *, instructions: list[tuple[float, str]] | Non
     wall = time.perf_counter() - wall0
     pipe.close()
     log_s = (last_ns - first_ns) / 1e9 if first_ns is not None and last_ns is not None else 0.0
-    table = metrics.table1()
-    entry = {
-        "mode": config.mode,
-        "source": {"kind": "replay", "world": world.name if world is not None else None, "dataset": dataset_path},
-        "config": config.to_dict(),
-        "table1": table,
-        "tasks": [t.to_dict() for t in metrics.tasks],
-        "stages": pipe.timer.summary(),
-        "counts": {"frames_processed": metrics.frames, "dropped_frames": metrics.dropped_frames, "log_s": log_s,
-                   "wall_s": wall, "speedup": (log_s / wall) if wall > 0 else None, "perception_hz": perception_hz,
-                   "realtime": realtime, "behavior_worlds": metrics.behavior_worlds},
-        "detectors": [list(i.detectors) for i in pipe.instructions],
-    }
-    return ReplayRun(config.mode, metrics, entry, wall, log_s, skipped)
+    counts = {"frames_processed": metrics.frames, "dropped_frames": metrics.dropped_frames, "log_s": log_s,
+              "wall_s": wall, "speedup": (log_s / wall) if wall > 0 else None, "perception_hz": perception_hz,
+              "realtime": realtime, "behavior_worlds": metrics.behavior_worlds}
+    entry = run_entry("replay", config, metrics, pipe, world=world.name if world is not None else None,
+                      dataset=dataset_path, counts=counts)
+    return ReplayRun(config.mode, metrics, entry, wall, log_s)

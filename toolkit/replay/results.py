@@ -6,11 +6,15 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Mapping
 
 from ..atomic import atomic_path, write_json_atomic
 from ..errors import AptkError
-from .metrics import TABLE1_KEYS
+from .metrics import TABLE1_KEYS, RunMetrics
+
+if TYPE_CHECKING:
+    from ..config import RunConfig
+    from ..pipeline.core import Pipeline
 
 FORMAT = "aptk-results/1"
 
@@ -21,6 +25,28 @@ class ResultsError(AptkError):
 
 def command_line() -> str:
     return " ".join(["aptk", *sys.argv[1:]]) if sys.argv and sys.argv[0].endswith("aptk") else " ".join(sys.argv)
+
+
+def run_entry(kind: str, config: "RunConfig", metrics: RunMetrics, pipe: "Pipeline", *, world: str | None = None,
+              dataset: str | None = None, counts: Mapping[str, Any] | None = None, **sections: Any) -> dict[str, Any]:
+    """One run's entry of a results file (replay, closed loop, live): the mode, where the frames came from
+    (``kind``, world, dataset), the full RunConfig, Table 1, the tasks, per-stage timings, the source's
+    own ``counts`` and the detectors of each instruction. ``sections`` add source-specific blocks (the
+    closed loop's clock) after the config."""
+    entry: dict[str, Any] = {
+        "mode": config.mode,
+        "source": {"kind": kind, "world": world, "dataset": dataset},
+        "config": config.to_dict(),
+    }
+    entry.update(sections)
+    entry.update({
+        "table1": metrics.table1(),
+        "tasks": [t.to_dict() for t in metrics.tasks],
+        "stages": pipe.timer.summary(),
+        "counts": dict(counts or {}),
+        "detectors": [list(i.detectors) for i in pipe.instructions],
+    })
+    return entry
 
 
 def results_document(runs: list[dict[str, Any]], *, command: str | None = None) -> dict[str, Any]:
