@@ -1,0 +1,94 @@
+"""Episode keys: what makes two episodes the same episode.
+
+A key hashes the episode's world or dataset content, its config (the RunConfig defaults of this
+version plus what the spec sets) and the versions of the trained models. A rerun skips an episode
+whose key has a row; anything that would change its result changes its key.
+
+* a bundled world or world file: the file's bytes;
+* a generated world: its template and seed plus the source of the generator and of what it checks
+  with (``toolkit/sim/*.py``, ``toolkit/classes.py``): the same code and seed give the same world, so
+  this stands for its content without generating every world in the driver (the row records the
+  generated world's own content hash too);
+* a dataset: ``meta/info.json`` (which holds the sha256 of every source log) plus every file's path
+  and size;
+* models: every file under ``models/nlu`` and ``models/detectors``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+_TOOLKIT = Path(__file__).resolve().parents[1]
+KEY_CHARS = 16  # 64 bits: no collision in a sweep of millions of episodes
+
+
+def _sha(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def canonical(obj: Any) -> bytes:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str).encode("utf-8")
+
+
+def tree_hash(paths: list[Path], root: Path) -> str:
+    """sha256 over the relative names and bytes of ``paths`` (sorted)."""
+    h = hashlib.sha256()
+    for p in sorted(paths):
+        h.update(str(p.relative_to(root)).encode("utf-8") + b"\0")
+        h.update(_sha(p.read_bytes()).encode("ascii"))
+    return h.hexdigest()
+
+
+def model_dirs() -> tuple[Path, Path]:
+    from ..nlu.models import DEFAULT_DIR
+    from ..perception.bank import DEFAULT_BANK
+
+    return Path(DEFAULT_DIR), Path(DEFAULT_BANK).parent
+
+
+@lru_cache(maxsize=1)
+def models_version() -> str:
+    """Hash of the trained models this process would load (language models and detector bank)."""
+    files: list[Path] = []
+    dirs = model_dirs()
+    for d in dirs:
+        files += [p for p in d.rglob("*") if p.is_file()]
+    return tree_hash(files, dirs[0].parent)[:KEY_CHARS]
+
+
+@lru_cache(maxsize=1)
+def generator_version() -> str:
+    files = list((_TOOLKIT / "sim").glob("*.py")) + [_TOOLKIT / "classes.py"]
+    return tree_hash(files, _TOOLKIT)[:KEY_CHARS]
+
+
+def file_content_hash(text: bytes) -> str:
+    return _sha(text)[:KEY_CHARS]
+
+
+def generated_content_hash(template: str, seed: int) -> str:
+    return _sha(canonical({"generated": template, "seed": seed, "generator": generator_version()}))[:KEY_CHARS]
+
+
+def dataset_content_hash(path: Path) -> str:
+    """Hash of a dataset directory (cheap: info.json and file sizes, not the frames); ``missing:...``
+    when there is none, so the episode still gets a key and fails as an error row."""
+    info = path / "meta" / "info.json"
+    if not info.is_file():
+        return "missing-" + _sha(str(path).encode("utf-8"))[:KEY_CHARS]
+    h = hashlib.sha256(info.read_bytes())
+    for p in sorted(q for q in path.rglob("*") if q.is_file()):
+        h.update(f"{p.relative_to(path)}\0{p.stat().st_size}\0".encode("utf-8"))
+    return h.hexdigest()[:KEY_CHARS]
+
+
+def episode_key(kind: str, content: str, config_set: dict[str, Any], replay: dict[str, Any], models: str) -> str:
+    from ..config import RunConfig
+
+    doc = {"kind": kind, "content": content, "defaults": RunConfig().to_dict(), "config": config_set,
+           "replay": replay, "models": models}
+    return _sha(canonical(doc))[:KEY_CHARS]
