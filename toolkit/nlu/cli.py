@@ -68,6 +68,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     x.add_argument("dir")
     x.add_argument("--out", required=True)
     x.set_defaults(func=_export_h2sl)
+    from ..annotate.cli import register_corpus_agreement  # the agreement figures live with the annotation tool
+
+    register_corpus_agreement(c)
 
 
 def _parse(args) -> int:
