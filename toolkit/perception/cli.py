@@ -6,8 +6,9 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from ..resources import DETECTORS_DIR
 
-DEFAULT_DIR = Path(__file__).resolve().parents[2] / "models" / "detectors"
+DEFAULT_DIR = DETECTORS_DIR
 
 
 def register(sub) -> None:
@@ -26,11 +27,17 @@ def register(sub) -> None:
     t.add_argument("--quiet", action="store_true")
     t.set_defaults(func=_train)
 
-    e = ps.add_parser("eval", help="AP50 / recall per class, 3D centroid error, contained objects, on held-out frames")
+    e = ps.add_parser("eval", help="AP50 / recall / precision per class on the generated and the out-of-generator "
+                                   "held-out sets, false positives per frame, 3D centroid error, contained objects")
     e.add_argument("--bank", type=Path, help="bank.yaml (default: models/detectors/bank.yaml)")
     e.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    e.add_argument("--smoke", action="store_true", help="evaluate on the tiny smoke set")
-    e.add_argument("--record", action="store_true", help="write the metrics into each detector's metadata JSON")
+    e.add_argument("--smoke", action="store_true", help="evaluate on the tiny smoke sets")
+    e.add_argument("--outside", type=Path, metavar="DIR",
+                   help="folder of hand-written held-out worlds with a manifest.yaml (default: the bundled ones)")
+    e.add_argument("--no-outside", action="store_true", help="skip the out-of-generator set")
+    e.add_argument("--record", action="store_true",
+                   help="fit the score calibrations on the calibration set, write them into bank.yaml and the "
+                        "metrics into each detector's metadata JSON")
     e.add_argument("--save", type=Path, metavar="FILE", help="also write the result as JSON to FILE")
     e.add_argument("--quiet", action="store_true")
     e.set_defaults(func=_eval)
@@ -84,8 +91,15 @@ def _eval(args) -> int:
     from .report import evaluate_bank, format_table, record_metrics
 
     bank = DetectorBank.load(args.bank)
+    quiet = args.quiet or args.json
     spec = D.SMOKE_EVAL if args.smoke else D.EVAL
-    result = evaluate_bank(bank, D.build(spec, quiet=args.quiet or args.json), quiet=args.quiet or args.json)
+    outside = None
+    if not args.no_outside and (args.outside is not None or not args.smoke):
+        from .outside import build_outside
+
+        outside = build_outside(folder=args.outside, quiet=quiet)
+    calib = D.build(D.SMOKE_CALIB if args.smoke else D.CALIB, quiet=quiet) if args.record else None
+    result = evaluate_bank(bank, D.build(spec, quiet=quiet), quiet=quiet, outside=outside, calib=calib)
     if args.record:
         record_metrics(bank, result)
     if args.save:

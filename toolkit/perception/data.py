@@ -21,8 +21,9 @@ from ..atomic import atomic_path, write_json_atomic
 from ..classes import CLASS_NAMES, class_index
 from ..errors import PerceptionError
 from ..progress import progress_bar
+from ..resources import cache_dir
 
-CACHE = Path(__file__).resolve().parents[2] / ".aptk-cache" / "perception"
+CACHE = cache_dir("perception")
 GENERATOR_VERSION = 2  # bump when scenes.py or the label rules change
 
 
@@ -43,6 +44,10 @@ class DataSpec:
     close_range: tuple[float, float] = (0.9, 2.0)
     # Classes the close views aim at (default: all of scenes.SMALL present in the scene).
     close_classes: tuple[str, ...] = ()
+    # Domain randomization: rooms of random shape with cabinets, crates and pillars of random size,
+    # random floor / wall / obstacle looks and background, wider camera height, tilt and lighting,
+    # and camera effects on the image (colour cast, gamma, blur, noise): see scenes.random_scene.
+    randomize: bool = False
 
     def version(self) -> str:
         d = asdict(self) | {"generator": GENERATOR_VERSION}
@@ -56,6 +61,8 @@ class DataSpec:
             d.pop("close_classes")
         else:
             d["close_classes"] = list(self.close_classes)
+        if not self.randomize:
+            d.pop("randomize")
         return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:12]
 
 
@@ -75,8 +82,17 @@ TRAIN_SMALL = DataSpec("train-small", scene_seed0=20_000, scenes=300, views_per_
 # 2 bananas and 5 apples of 16 x 16 pixels).
 EVAL = DataSpec("eval", scene_seed0=1_000_000, scenes=200, views_per_scene=12, view_seed=1_000_011, depth=True,
                 close_views=0.5)
+# Domain-randomized training views (scene seeds 30,000-30,239), used by the recipes that say ``dr``.
+TRAIN_DR = DataSpec("train-dr", scene_seed0=30_000, scenes=240, views_per_scene=10, view_seed=30_011,
+                    close_views=0.4, randomize=True)
+# The calibration set: the detectors' score calibrations are fitted here, on scenes no detector was
+# trained or selected on (seeds from 3,000,000), domain-randomized like the worlds the robot meets.
+CALIB = DataSpec("calib", scene_seed0=3_000_000, scenes=80, views_per_scene=10, view_seed=3_000_011, depth=True,
+                 close_views=0.5, randomize=True)
 EVAL_V1 = DataSpec("eval", scene_seed0=1_000_000, scenes=60, views_per_scene=12, view_seed=1_000_011, depth=True)
 SMOKE = DataSpec("smoke", scene_seed0=500_000, scenes=3, views_per_scene=6, view_seed=500_011)
+SMOKE_CALIB = DataSpec("smoke-calib", scene_seed0=2_500_000, scenes=2, views_per_scene=4, view_seed=2_500_011,
+                       depth=True, randomize=True)
 SMOKE_EVAL = DataSpec("smoke-eval", scene_seed0=2_000_000, scenes=2, views_per_scene=4, view_seed=2_000_011, depth=True)
 
 
@@ -154,8 +170,8 @@ class ConcatSet:
 
 def build(spec: DataSpec, root: Path | None = None, *, quiet: bool = False, force: bool = False) -> RenderedSet:
     """Render ``spec`` into the cache (or reuse it when present with the same version)."""
-    from ..sim.render import Renderer
-    from .scenes import SMALL, random_scene, random_view
+    from ..sim.render import Renderer, SceneModel
+    from .scenes import SMALL, random_looks, random_scene, random_view
 
     root = Path(root) if root is not None else CACHE
     out = root / f"{spec.name}-{spec.version()}"
@@ -163,6 +179,7 @@ def build(spec: DataSpec, root: Path | None = None, *, quiet: bool = False, forc
         return RenderedSet(out)
     n = spec.scenes * spec.views_per_scene
     rng = np.random.default_rng(spec.view_seed)
+    fx_rng = np.random.default_rng([spec.view_seed, 5])  # camera effects of randomized sets
     rows: list[tuple] = []
     with atomic_path(out, is_dir=True) as tmp:
         images = np.lib.format.open_memmap(tmp / "images.npy", "w+", np.uint8, (n, spec.height, spec.width, 3))
@@ -175,8 +192,14 @@ def build(spec: DataSpec, root: Path | None = None, *, quiet: bool = False, forc
         k = default_intrinsics(spec.width, spec.height)
         with progress_bar(f"render {spec.name}", n, quiet=quiet, unit="img") as advance:
             for s in range(spec.scenes):
-                world = random_scene(spec.scene_seed0 + s)
-                ren = Renderer(world, k, seed=spec.view_seed + s, max_range=8.0)
+                world = random_scene(spec.scene_seed0 + s, randomize=spec.randomize)
+                model = None
+                if spec.randomize:
+                    looks, background = random_looks(spec.scene_seed0 + s, world)
+                    model = SceneModel(world, looks)
+                ren = Renderer(world, k, seed=spec.view_seed + s, max_range=8.0, model=model)
+                if spec.randomize:
+                    ren.background = np.array(background, np.float32)
                 classes = sorted({o.class_name for o in world.objects})
                 present = {o.class_name for o in world.objects}
                 small = sorted(present & set(spec.close_classes)) or sorted(present & set(SMALL))
@@ -193,14 +216,14 @@ def build(spec: DataSpec, root: Path | None = None, *, quiet: bool = False, forc
                         up = [j for j in cands if world.objects[j].parent_relation == "on"]
                         cands = up or cands
                         view = random_view(world, rng, cands[int(rng.integers(len(cands)))],
-                                           distance=tuple(spec.close_range))
+                                           distance=tuple(spec.close_range), wide=spec.randomize)
                     while view is None:
-                        view = random_view(world, rng, cands[int(rng.integers(len(cands)))])
+                        view = random_view(world, rng, cands[int(rng.integers(len(cands)))], wide=spec.randomize)
                         if view is None:
                             cands2 = list(range(len(world.objects)))
-                            view = random_view(world, rng, cands2[int(rng.integers(len(cands2)))])
+                            view = random_view(world, rng, cands2[int(rng.integers(len(cands2)))], wide=spec.randomize)
                     res = ren.render(view.camera_pose, lighting=view.lighting)
-                    images[i] = res.rgb
+                    images[i] = camera_effects(res.rgb, fx_rng) if spec.randomize else res.rgb
                     if depth is not None:
                         depth[i] = res.depth
                     poses[i, 0] = view.camera_pose.as_pose7()
@@ -219,15 +242,32 @@ def build(spec: DataSpec, root: Path | None = None, *, quiet: bool = False, forc
             depth.flush()
             del depth
         np.save(tmp / "poses.npy", poses)
-        arr = np.array(rows, dtype=np.float64).reshape(-1, 12)
-        np.savez(tmp / "labels.npz", image=arr[:, 0].astype(np.int32), cls=arr[:, 1].astype(np.int32),
-                 box=arr[:, 2:6].astype(np.float32), pixels=arr[:, 6].astype(np.int32),
-                 range=arr[:, 7].astype(np.float32), center=arr[:, 8:11], inside=arr[:, 11].astype(np.int8))
+        save_labels(tmp, rows)
         write_json_atomic(tmp / "meta.json", {
             "format": "aptk-detector-data/1", "name": spec.name, "version": spec.version(), "spec": asdict(spec),
             "generator": GENERATOR_VERSION, "images": n, "objects": len(rows), "classes": list(CLASS_NAMES),
         })
     return RenderedSet(out)
+
+
+def camera_effects(rgb: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A different camera: per-channel gain (colour cast), gamma, sometimes a slight blur, extra noise."""
+    import cv2
+
+    x = rgb.astype(np.float32) / 255.0
+    x = np.power(np.clip(x * rng.normal(1.0, 0.08, 3).astype(np.float32), 0.0, 1.0), float(rng.uniform(0.75, 1.35)))
+    if rng.random() < 0.3:
+        x = cv2.GaussianBlur(x, (0, 0), float(rng.uniform(0.5, 1.2)))
+    x = x * 255.0 + rng.normal(0.0, float(rng.uniform(0.0, 6.0)), x.shape).astype(np.float32)
+    return np.clip(x, 0, 255).astype(np.uint8)
+
+
+def save_labels(folder: Path, rows: list[tuple]) -> None:
+    """``labels.npz`` from rows (image, class, x0, y0, x1, y1, pixels, range, cx, cy, cz, inside)."""
+    arr = np.array(rows, dtype=np.float64).reshape(-1, 12)
+    np.savez(Path(folder) / "labels.npz", image=arr[:, 0].astype(np.int32), cls=arr[:, 1].astype(np.int32),
+             box=arr[:, 2:6].astype(np.float32), pixels=arr[:, 6].astype(np.int32),
+             range=arr[:, 7].astype(np.float32), center=arr[:, 8:11], inside=arr[:, 11].astype(np.int8))
 
 
 def clear(root: Path | None = None) -> None:

@@ -21,6 +21,7 @@ from .calibrate import IDENTITY, Calibration, fit, fit_size
 MIN_EVAL_PIXELS = 16 * 16
 EVAL_THRESHOLD = 0.05  # detections kept for the precision-recall curve
 CALIBRATION_IOU = 0.2  # a detection overlapping an object of its class this much is "real" for calibration
+FALSE_IOU = 0.3  # a detection overlapping no object of its class this much is a false positive (as on the route)
 
 
 def voc_ap(recall: np.ndarray, precision: np.ndarray) -> float:
@@ -39,6 +40,22 @@ class ClassScore:
     count: int  # ground-truth objects counted (>= 256 visible pixels)
     detections: int
     calibration: Calibration = IDENTITY  # P(real | score) at the operating threshold (calibrate.py)
+    # At the operating threshold: true / false positives of the AP matching (IoU 0.5, one detection per
+    # object; detections of ignored objects are neither), precision = tp / (tp + fp)
+    tp: int = 0
+    fp: int = 0
+    # false positives overlapping no object of the class (IoU < FALSE_IOU), by what they lie on: the
+    # class of the object they overlap most (IoU >= FALSE_IOU), or "background" (walls, floor, obstacles)
+    false_on: dict[str, int] | None = None
+    images: int = 0
+
+    @property
+    def precision(self) -> float:
+        return self.tp / (self.tp + self.fp) if self.tp + self.fp else float("nan")
+
+    @property
+    def false_positives(self) -> int:
+        return sum((self.false_on or {}).values())
 
     def to_json(self) -> dict:
         return {"ap50": round(self.ap50, 4), "recall": round(self.recall, 4), "count": self.count,
@@ -46,18 +63,22 @@ class ClassScore:
 
 
 def score_class(dets_per_image: list[list[tuple[float, tuple]]], gts_per_image: list[list[tuple[tuple, bool]]],
-                iou_threshold: float = 0.5, recall_threshold: float = 0.3) -> ClassScore:
+                iou_threshold: float = 0.5, recall_threshold: float = 0.3,
+                others_per_image: list[list[tuple[str, tuple]]] | None = None) -> ClassScore:
     """``dets_per_image``: [(score, box)] or [(score, box, log width ratio or None)];
-    ``gts_per_image``: [(box, counted)] (counted False = ignore). Recall is measured at detections
-    scoring at least ``recall_threshold`` (the bank's operating point), and the calibration (with its
-    size model where width ratios are given) is fitted on those."""
+    ``gts_per_image``: [(box, counted)] (counted False = ignore). Recall and precision are measured at
+    detections scoring at least ``recall_threshold`` (the bank's operating point), and the calibration
+    (with its size model where width ratios are given) is fitted on those. ``others_per_image``
+    [(class, box)] of every object in the image names what each false positive lies on."""
     records = []  # (score, tp)
     n_gt = 0
     n_det = 0
     found_at_op = 0
+    fp_at_op = 0
+    false_on: dict[str, int] = {}
     real = []  # (score, on a real object of the class) for the calibration
     sizes = []  # (log width ratio, real) of the detections at the operating point
-    for dets, gts in zip(dets_per_image, gts_per_image):
+    for k, (dets, gts) in enumerate(zip(dets_per_image, gts_per_image)):
         n_gt += sum(1 for _, c in gts if c)
         used = [False] * len(gts)
         for d in sorted(dets, key=lambda d: -d[0]):
@@ -67,6 +88,12 @@ def score_class(dets_per_image: list[list[tuple[float, tuple]]], gts_per_image: 
             real.append((score, int(any(iou(box, g) >= CALIBRATION_IOU for g, _ in gts))))
             if len(d) > 2 and d[2] is not None and score >= recall_threshold:
                 sizes.append((d[2], real[-1][1]))
+            if score >= recall_threshold and not any(iou(box, g) >= FALSE_IOU for g, _ in gts):
+                under = "background"
+                if others_per_image is not None:
+                    best_o = max(((iou(box, ob), c) for c, ob in others_per_image[k]), default=(0.0, ""))
+                    under = best_o[1] if best_o[0] >= FALSE_IOU else "background"
+                false_on[under] = false_on.get(under, 0) + 1
             best, bj = 0.0, -1
             for j, (g, counted) in enumerate(gts):
                 if used[j] and counted:
@@ -83,17 +110,20 @@ def score_class(dets_per_image: list[list[tuple[float, tuple]]], gts_per_image: 
                     found_at_op += 1
             else:
                 records.append((score, 0))
+                fp_at_op += score >= recall_threshold
             n_det += 1
     cal = fit(real, recall_threshold)
     cal = replace(cal, size=fit_size(sizes)) if cal.n else cal
+    n_img = len(dets_per_image)
     if n_gt == 0:
-        return ClassScore(float("nan"), float("nan"), 0, n_det, cal)
+        return ClassScore(float("nan"), float("nan"), 0, n_det, cal, 0, fp_at_op, false_on, n_img)
     records.sort(key=lambda r: -r[0])
     tp = np.cumsum([r[1] for r in records]) if records else np.zeros(0)
     fp = np.cumsum([1 - r[1] for r in records]) if records else np.zeros(0)
     rec = tp / n_gt
     prec = tp / np.maximum(tp + fp, 1e-9)
-    return ClassScore(voc_ap(rec, prec) if len(records) else 0.0, found_at_op / n_gt, n_gt, n_det, cal)
+    return ClassScore(voc_ap(rec, prec) if len(records) else 0.0, found_at_op / n_gt, n_gt, n_det, cal,
+                      found_at_op, fp_at_op, false_on, n_img)
 
 
 def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool = False) -> dict:
@@ -113,9 +143,11 @@ def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool =
             det = bank.get(name)
             per_class_dets: dict[str, list] = {c: [] for c in det.classes}
             per_class_gts: dict[str, list] = {c: [] for c in det.classes}
+            others: list[list[tuple[str, tuple]]] = []
             for i in range(len(data)):
                 raw = det.raw(np.asarray(data.images[i]), threshold=EVAL_THRESHOLD)
                 rows = data.rows(i)
+                others.append([(CLASS_NAMES[int(lab["cls"][r])], tuple(lab["box"][r])) for r in rows])
                 dep = np.asarray(depth[i]) if depth is not None else None
                 for ci, c in enumerate(det.classes):
                     per_class_dets[c].append([
@@ -125,7 +157,8 @@ def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool =
                     per_class_gts[c].append([(tuple(lab["box"][r]), bool(lab["pixels"][r] >= MIN_EVAL_PIXELS))
                                              for r in rows if lab["cls"][r] == k])
                 advance(1)
-            out[name] = {c: score_class(per_class_dets[c], per_class_gts[c], recall_threshold=det.threshold)
+            out[name] = {c: score_class(per_class_dets[c], per_class_gts[c], recall_threshold=det.threshold,
+                                        others_per_image=others)
                          for c in det.classes}
     return out
 

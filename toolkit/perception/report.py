@@ -13,49 +13,114 @@ from .evaluate import MIN_EVAL_PIXELS, evaluate_2d, evaluate_3d, evaluate_3d_det
 from .lift import Lifter
 
 
+# Targets on the out-of-generator set (issue 19): every class with at least this many objects
+TARGET_RECALL, TARGET_PRECISION, TARGET_MIN_COUNT = 0.9, 0.8, 10
+
+
 def _num(x: float):
     return None if x is None or (isinstance(x, float) and math.isnan(x)) else round(float(x), 4)
 
 
-def evaluate_bank(bank, data, *, quiet: bool = False, route: bool = True) -> dict:
-    two_d = evaluate_2d(bank, data, quiet=quiet)
+def _per_class(two_d: dict) -> dict:
+    """Each class scored with the detector the bank selects for it alone (its per-class one)."""
     per_class = {}
     for c in CLASS_NAMES:
         name = c if c in two_d else next((n for n, d in two_d.items() if c in d), None)
         if name is None:
             continue
         s = two_d[name][c]
-        per_class[c] = {"detector": name, "ap50": _num(s.ap50), "recall": _num(s.recall), "count": s.count,
-                        "calibration": s.calibration.to_json()}
+        per_class[c] = {"detector": name, "ap50": _num(s.ap50), "recall": _num(s.recall),
+                        "precision": _num(s.precision), "count": s.count, "false_positives": s.false_positives,
+                        "false_on": dict(sorted((s.false_on or {}).items(), key=lambda kv: -kv[1]))}
+    return per_class
+
+
+def _bank_false_positives(two_d: dict, images: int) -> float:
+    """False positives per frame of the whole bank (every detector, as EP runs them)."""
+    return sum(s.false_positives for d in two_d.values() for s in d.values()) / max(1, images)
+
+
+def evaluate_outside(bank, data, *, quiet: bool = False) -> dict:
+    """The out-of-generator set (outside.py): per-class AP50, recall and precision at the operating
+    point, what the false positives lie on, false positives per frame of the whole bank, and which
+    classes with at least TARGET_MIN_COUNT objects miss the recall / precision targets."""
+    two_d = evaluate_2d(bank, data, quiet=quiet)
+    per_class = _per_class(two_d)
+    failing = sorted(c for c, v in per_class.items() if v["count"] >= TARGET_MIN_COUNT and (
+        (v["recall"] or 0) < TARGET_RECALL or (v["precision"] or 0) < TARGET_PRECISION))
+    scored = [v for v in per_class.values() if v["count"] >= TARGET_MIN_COUNT]
+    return {
+        "data": {"name": data.meta["name"], "version": data.version, "images": len(data),
+                 "worlds": data.meta.get("worlds", [])},
+        "classes": per_class,
+        "mean_precision": _num(sum(v["precision"] or 0 for v in scored) / len(scored)) if scored else None,
+        "mean_recall": _num(sum(v["recall"] or 0 for v in scored) / len(scored)) if scored else None,
+        "false_positives_per_frame": _num(_bank_false_positives(two_d, len(data))),
+        "targets": {"recall": TARGET_RECALL, "precision": TARGET_PRECISION, "min_count": TARGET_MIN_COUNT,
+                    "failing": failing},
+    }
+
+
+def fit_calibrations(bank, data, *, quiet: bool = False) -> dict:
+    """Score calibrations (with size models) of every tiny detector, fitted on ``data`` (data.CALIB:
+    scenes no detector was trained or selected on), as {detector: {class: calibration JSON}}."""
+    two_d = evaluate_2d(bank, data, quiet=quiet)
+    return {"data": {"name": data.meta["name"], "version": data.version, "images": len(data)},
+            "detectors": {n: {c: s.calibration.to_json() for c, s in d.items()} for n, d in two_d.items()}}
+
+
+def evaluate_bank(bank, data, *, quiet: bool = False, route: bool = True, outside=None, calib=None) -> dict:
+    """The generated held-out set ``data`` (AP50, recall, precision, 3D), the out-of-generator set
+    ``outside`` when given, the indoor route, and calibrations fitted on ``calib`` when given."""
+    two_d = evaluate_2d(bank, data, quiet=quiet)
+    per_class = _per_class(two_d)
     scored = [v["ap50"] for v in per_class.values() if v["ap50"] is not None]
-    general = {n: {c: {"ap50": _num(s.ap50), "recall": _num(s.recall), "count": s.count,
-                       "calibration": s.calibration.to_json()} for c, s in d.items()}
+    general = {n: {c: {"ap50": _num(s.ap50), "recall": _num(s.recall), "precision": _num(s.precision),
+                       "count": s.count} for c, s in d.items()}
                for n, d in two_d.items() if len(d) > 1}
     lifter = Lifter()
-    return {
+    out = {
         "data": {"name": data.meta["name"], "version": data.version, "images": len(data),
                  "min_visible_pixels": MIN_EVAL_PIXELS},
         "bank": str(bank.path) if bank.path else None,
         "classes": per_class,
         "mean_ap50": _num(sum(scored) / len(scored)) if scored else None,
         "min_ap50": _num(min(scored)) if scored else None,
+        "false_positives_per_frame": _num(_bank_false_positives(two_d, len(data))),
         "multi_class": general,
         "centroid_error_truth_boxes": evaluate_3d(data, lifter),
         "centroid_error_detected": evaluate_3d_detected(bank, data, lifter),
         "inside_containers": inside_recall(bank, data),
         "indoor_route": evaluate_route(bank) if route else None,
+        "outside": evaluate_outside(bank, outside, quiet=quiet) if outside is not None else None,
     }
+    if calib is not None:
+        out["calibration"] = fit_calibrations(bank, calib, quiet=quiet)
+    return out
+
+
+def _class_lines(classes: dict, fp: bool) -> list[str]:
+    lines = [f"{'class':14s} {'detector':13s} {'AP50':>6s} {'recall':>7s} {'prec.':>6s} {'count':>6s}"
+             + (f" {'FP':>5s}  false positives on" if fp else "")]
+    for c, v in classes.items():
+        ap = "  -   " if v["ap50"] is None else f"{v['ap50']:6.3f}"
+        rc = "   -   " if v["recall"] is None else f"{v['recall']:7.3f}"
+        pr = "  -   " if v["precision"] is None else f"{v['precision']:6.3f}"
+        line = f"{c:14s} {v['detector']:13s} {ap} {rc} {pr} {v['count']:6d}"
+        if fp:
+            top = ", ".join(f"{k} {n}" for k, n in list(v["false_on"].items())[:3])
+            line += f" {v['false_positives']:5d}  {top}"
+        lines.append(line)
+    return lines
 
 
 def format_table(r: dict) -> str:
     lines = [f"held-out set {r['data']['name']} ({r['data']['version']}, {r['data']['images']} images); "
-             f"objects with >= {r['data']['min_visible_pixels']} visible pixels",
-             f"{'class':14s} {'detector':13s} {'AP50':>6s} {'recall':>7s} {'count':>6s}"]
-    for c, v in r["classes"].items():
-        ap = "  -   " if v["ap50"] is None else f"{v['ap50']:6.3f}"
-        rc = "   -   " if v["recall"] is None else f"{v['recall']:7.3f}"
-        lines.append(f"{c:14s} {v['detector']:13s} {ap} {rc} {v['count']:6d}")
-    lines.append(f"{'mean':14s} {'':13s} {r['mean_ap50'] or 0:6.3f}   (min {r['min_ap50'] or 0:.3f})")
+             f"objects with >= {r['data']['min_visible_pixels']} visible pixels; recall and precision at each "
+             "detector's operating threshold"]
+    lines += _class_lines(r["classes"], fp=False)
+    lines.append(f"{'mean':14s} {'':13s} {r['mean_ap50'] or 0:6.3f}   (min {r['min_ap50'] or 0:.3f}); "
+                 f"whole bank {r['false_positives_per_frame']:.2f} false positives per frame")
     for name, d in r["multi_class"].items():
         aps = [v["ap50"] for v in d.values() if v["ap50"] is not None]
         lines.append(f"multi-class detector {name!r}: mean AP50 {sum(aps) / max(1, len(aps)):.3f} over {len(aps)} classes")
@@ -73,20 +138,38 @@ def format_table(r: dict) -> str:
                      f"(n={rt['count']}), {rt['false_positives_per_frame']:.2f} false positives per frame")
         for oid, v in rt["inside"].items():
             lines.append(f"  {oid} (inside a box): found in {v['found']} of {v['frames_seen_into']} frames that see into it")
+    o = r.get("outside")
+    if o:
+        t = o["targets"]
+        lines.append("")
+        lines.append(f"out-of-generator set {o['data']['name']} ({o['data']['version']}, {o['data']['images']} images "
+                     f"of {len(o['data']['worlds'])} hand-written worlds)")
+        lines += _class_lines(o["classes"], fp=True)
+        lines.append(f"classes with >= {t['min_count']} objects: mean recall {o['mean_recall'] or 0:.3f}, mean precision "
+                     f"{o['mean_precision'] or 0:.3f}; whole bank {o['false_positives_per_frame']:.2f} false positives per frame")
+        lines.append(f"below recall {t['recall']} or precision {t['precision']}: "
+                     + (", ".join(t["failing"]) if t["failing"] else "none"))
+    cal = r.get("calibration")
+    if cal:
+        lines.append(f"calibrations fitted on {cal['data']['name']} ({cal['data']['version']}, {cal['data']['images']} images)")
     return "\n".join(lines)
 
 
 def record_metrics(bank, r: dict) -> None:
     """Write each tiny detector's evaluation into its metadata JSON beside the ONNX file, and its score
-    calibrations (calibrate.py) into the bank config, where the pipeline reads them."""
+    calibrations (calibrate.py, fitted on the calibration set) into the bank config, where the pipeline
+    reads them."""
+    from ..errors import PerceptionError
     from .calibrate import Calibration
 
+    cal = r.get("calibration")
+    if not cal:
+        raise PerceptionError("the evaluation holds no calibrations (fit them on the calibration set) to record")
     for det in bank.detectors:
         if not isinstance(det, TinyDetector):
             continue
-        src = r["multi_class"].get(det.name) or {c: r["classes"][c] for c in det.classes if c in r["classes"]}
-        det.calibration = {c: Calibration.from_json(v["calibration"], f"evaluation of {det.name}/{c}")
-                           for c, v in src.items() if v.get("calibration")}
+        src = cal["detectors"].get(det.name, {})
+        det.calibration = {c: Calibration.from_json(v, f"calibration of {det.name}/{c}") for c, v in src.items()}
     bank.save()
     for det in bank.detectors:
         if not isinstance(det, TinyDetector):
@@ -95,10 +178,16 @@ def record_metrics(bank, r: dict) -> None:
         if not meta_path.is_file():
             continue
         meta = json.loads(meta_path.read_text())
+        keep = ("ap50", "recall", "precision", "count", "false_positives")
         if det.name in r["multi_class"]:
-            metrics = {c: {k: v for k, v in m.items() if k != "calibration"} for c, m in r["multi_class"][det.name].items()}
+            metrics = {c: {k: v for k, v in m.items() if k in keep} for c, m in r["multi_class"][det.name].items()}
         else:
-            metrics = {c: {k: v for k, v in r["classes"][c].items() if k not in ("detector", "calibration")} for c in det.classes
+            metrics = {c: {k: v for k, v in r["classes"][c].items() if k in keep} for c in det.classes
                        if c in r["classes"]}
-        meta["metrics"] = {"data": r["data"], "per_class": metrics}
+        meta["metrics"] = {"data": r["data"], "per_class": metrics, "calibration_data": cal["data"]}
+        o = r.get("outside")
+        if o and det.name not in r["multi_class"]:
+            meta["metrics"]["outside"] = {"data": o["data"], "per_class": {
+                c: {k: v for k, v in o["classes"][c].items() if k in keep + ("false_on",)}
+                for c in det.classes if c in o["classes"]}}
         write_json_atomic(meta_path, meta)

@@ -108,8 +108,10 @@ class TrainConfig:
         ``data.TRAIN_CLOSE``, the close views of small objects), ``small`` (and on ``data.TRAIN_SMALL``,
         very close views of the four smallest classes), ``width`` (channel multiplier, default 1),
         ``input_scale`` (0.5: the detector runs on the half-resolution image), ``positives`` (share of crops around
-        the detector's own objects, default 0.5) and ``confusers`` (classes whose objects make up
-        half of the hard-negative crops: the ones this detector mistakes for its own).
+        the detector's own objects, default 0.5), ``confusers`` (classes whose objects make up
+        half of the hard-negative crops: the ones this detector mistakes for its own), ``dr`` (also
+        train on the domain-randomized views of ``data.TRAIN_DR``) and ``mine`` (share of crops around
+        the detector's own false positives, mined during training: ``mine_false_positives``).
         """
         for n, steps, neg, zoom, side, pix, *extra in self.overrides:
             if n == name:
@@ -138,6 +140,7 @@ class TrainResult:
     seconds: float
     final_loss: float
     losses: list[float] = field(default_factory=list)
+    mined: list[int] = field(default_factory=list)  # false positives found in each mining round
 
 
 def detector_seed(base: int, name: str) -> int:
@@ -156,8 +159,12 @@ class Sampler:
     def __init__(self, data, classes: Sequence[str], rng: np.random.Generator, balanced: bool = True,
                  negatives: float = 0.3, zoom: float = 1.0, min_side: float = MIN_SIDE,
                  min_pixels: int = MIN_PIXELS, positives: float = 0.5, confusers: Sequence[str] = (),
-                 scale: float = 1.0) -> None:
+                 scale: float = 1.0, mine: float = 0.0) -> None:
         self.data = data
+        # share of samples cropped around mined false positives (``set_mined``: where this detector,
+        # part-trained, fired on no object of its classes), drawn first once there are any
+        self.mine = float(mine)
+        self.mined: list[tuple[int, tuple[float, float, float, float]]] = []
         self.scale = float(scale)  # the detector's input is the image scaled by this (0.5: half resolution)
         self.negatives = float(negatives)
         self.positives = float(positives)
@@ -191,20 +198,29 @@ class Sampler:
             return int(self.neg_rows[rng.integers(len(self.neg_rows))])
         return -1
 
+    def set_mined(self, mined: list[tuple[int, tuple[float, float, float, float]]]) -> None:
+        self.mined = list(mined)
+
     def sample(self):
         from .model import encode_targets
         import cv2
 
         rng = self.rng
         lab = self.data.labels
-        row = self._pick_row()
-        img_i = int(lab["image"][row]) if row >= 0 else int(rng.integers(len(self.data)))
+        centre = None  # the box a crop is taken around
+        if self.mined and self.mine > 0 and rng.random() < self.mine:
+            img_i, centre = self.mined[int(rng.integers(len(self.mined)))]
+            row = -2
+        else:
+            row = self._pick_row()
+            img_i = int(lab["image"][row]) if row >= 0 else int(rng.integers(len(self.data)))
+            centre = lab["box"][row] if row >= 0 else None
         img = np.asarray(self.data.images[img_i])
         h, w = img.shape[:2]
         rows = self.data.rows(img_i)
         boxes = lab["box"][rows].astype(np.float32).copy()
         full_area = np.maximum((boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1]), 1.0)
-        if row < 0 or rng.random() < 0.2:  # whole image at half resolution
+        if row == -1 or rng.random() < 0.2:  # whole image at half resolution
             s = SAMPLE_W / w
             x = cv2.resize(img, (SAMPLE_W, SAMPLE_H), interpolation=cv2.INTER_AREA)
             boxes *= s
@@ -213,7 +229,7 @@ class Sampler:
             z = 1.0 if self.zoom <= 1.0 or rng.random() < 0.5 else float(rng.uniform(1.0, self.zoom))
             z *= self.scale  # a half-resolution detector sees objects at half their size, zoomed up to 2x
             cw, ch = min(w, int(round(SAMPLE_W / z))), min(h, int(round(SAMPLE_H / z)))
-            b = lab["box"][row]
+            b = centre
             cx = (b[0] + b[2]) / 2 + rng.uniform(-0.35, 0.35) * cw
             cy = (b[1] + b[3]) / 2 + rng.uniform(-0.35, 0.35) * ch
             x0 = int(np.clip(cx - cw / 2, 0, w - cw))
@@ -263,6 +279,45 @@ class Sampler:
         return [torch.from_numpy(np.stack([p[i] for p in parts]).astype(np.float32)) for i in range(5)]
 
 
+MINE_IMAGES = 500  # training images a part-trained detector runs on to find where it fires falsely
+MINE_THRESHOLD = 0.2
+MINE_ROUNDS = (0.3, 0.65)  # when (share of the steps) the false positives are mined again
+
+
+def mine_false_positives(net, data, classes: Sequence[str], rng: np.random.Generator, scale: float = 1.0,
+                         n_images: int = MINE_IMAGES) -> list[tuple[int, tuple[float, float, float, float]]]:
+    """(image index, box in image pixels) of ``net``'s detections scoring at least MINE_THRESHOLD that
+    overlap no object of ``classes`` (IoU < 0.3, objects of any size): walls, cabinets, other classes."""
+    import cv2
+    import torch
+
+    from .boxes import iou
+    from .model import ExportWrapper, decode
+
+    cls_idx = {class_index(c) for c in classes}
+    lab = data.labels
+    picks = np.sort(rng.choice(len(data), size=min(n_images, len(data)), replace=False))
+    wrapper = ExportWrapper(net)
+    was_training = net.training
+    net.eval()
+    out = []
+    with torch.no_grad():
+        for i in picks:
+            img = np.asarray(data.images[int(i)])
+            h, w = img.shape[:2]
+            iw, ih = int(round(w * scale)), int(round(h * scale))
+            x = cv2.resize(img, (iw, ih), interpolation=cv2.INTER_AREA) if (iw, ih) != (w, h) else img
+            heat, peak, ltrb = wrapper(torch.from_numpy(np.ascontiguousarray(x.transpose(2, 0, 1)[None], np.float32) / 255.0))
+            dets = decode(heat[0].numpy(), peak[0].numpy(), ltrb[0].numpy(), MINE_THRESHOLD, 20, (iw, ih))
+            own = [tuple(lab["box"][r]) for r in data.rows(int(i)) if int(lab["cls"][r]) in cls_idx]
+            for _, _, b in dets:
+                box = (b[0] / scale, b[1] / scale, b[2] / scale, b[3] / scale)
+                if box[2] - box[0] >= 4 and box[3] - box[1] >= 4 and not any(iou(box, g) >= 0.3 for g in own):
+                    out.append((int(i), box))
+    net.train(was_training)
+    return out
+
+
 def slice_classes(state: dict, all_classes: Sequence[str], keep: Sequence[str]) -> dict:
     """A pretrained state dict cut down to the heat channels of ``keep`` (the box rows stay)."""
     import torch
@@ -277,8 +332,10 @@ def slice_classes(state: dict, all_classes: Sequence[str], keep: Sequence[str]) 
 def train_detector(data, name: str, classes: Sequence[str], cfg: TrainConfig, *, width: float, steps: int,
                    init: dict | None = None, balanced: bool = True, lr: float | None = None, negatives: float = 0.3,
                    zoom: float = 1.0, min_side: float = MIN_SIDE, min_pixels: int = MIN_PIXELS, positives: float = 0.5,
-                   confusers: Sequence[str] = (), scale: float = 1.0, quiet: bool = False):
-    """Train one detector (from ``init`` weights when given); returns (net, TrainResult)."""
+                   confusers: Sequence[str] = (), scale: float = 1.0, mine: float = 0.0, quiet: bool = False):
+    """Train one detector (from ``init`` weights when given); returns (net, TrainResult). With ``mine``,
+    the part-trained detector's false positives on the training images are mined at MINE_ROUNDS of the
+    steps and that share of later samples is cropped around them."""
     import torch
 
     from .model import NetSpec, TinyDet, focal_loss, giou_loss
@@ -291,7 +348,10 @@ def train_detector(data, name: str, classes: Sequence[str], cfg: TrainConfig, *,
     if init is not None:
         net.load_state_dict(init)
     sampler = Sampler(data, classes, rng, balanced=balanced, negatives=negatives, zoom=zoom, min_side=min_side,
-                      min_pixels=min_pixels, positives=positives, confusers=confusers, scale=scale)
+                      min_pixels=min_pixels, positives=positives, confusers=confusers, scale=scale, mine=mine)
+    mine_rng = np.random.default_rng([seed, 3])
+    mine_at = {int(round(f * steps)) for f in MINE_ROUNDS} if mine > 0 else set()
+    mined_counts: list[int] = []
     lr = cfg.lr if lr is None else lr
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=cfg.weight_decay)
     warm = max(1, steps // 20)
@@ -302,6 +362,9 @@ def train_detector(data, name: str, classes: Sequence[str], cfg: TrainConfig, *,
     net.train()
     with progress_bar(f"train {name}", steps, quiet=quiet, unit="step") as advance:
         for step in range(steps):
+            if step in mine_at:
+                sampler.set_mined(mine_false_positives(net, data, classes, mine_rng, scale))
+                mined_counts.append(len(sampler.mined))
             x, heat, ign, ltrb, regw = sampler.batch(cfg.batch)
             logits, box = net(x)
             loss = focal_loss(logits, heat, ign) + 2.0 * giou_loss(box, ltrb, regw)
@@ -313,7 +376,8 @@ def train_detector(data, name: str, classes: Sequence[str], cfg: TrainConfig, *,
             losses.append(float(loss.detach()))
             advance(1, loss=f"loss {np.mean(losses[-20:]):.3f}")
     net.eval()
-    res = TrainResult(name, tuple(classes), seed, steps, time.perf_counter() - t0, float(np.mean(losses[-20:])), losses)
+    res = TrainResult(name, tuple(classes), seed, steps, time.perf_counter() - t0, float(np.mean(losses[-20:])), losses,
+                      mined_counts)
     return net, res
 
 
@@ -396,11 +460,11 @@ def _line(res: TrainResult) -> str:
 
 
 def extra_sets(plan: dict) -> list:
-    """The rendered sets a detector trains on besides ``data.TRAIN``: the close views (``close``) and
-    the very close views of the smallest classes (``small``)."""
+    """The rendered sets a detector trains on besides ``data.TRAIN``: the close views (``close``), the
+    very close views of the smallest classes (``small``) and the domain-randomized views (``dr``)."""
     from . import data as D
 
-    return [x for key, x in (("close", D.TRAIN_CLOSE), ("small", D.TRAIN_SMALL)) if plan.get(key)]
+    return [x for key, x in (("close", D.TRAIN_CLOSE), ("small", D.TRAIN_SMALL), ("dr", D.TRAIN_DR)) if plan.get(key)]
 
 
 def _finetune_one(a) -> TrainResult:
@@ -425,7 +489,8 @@ def _finetune_one(a) -> TrainResult:
     net, res = train_detector(train_ds, name, cls, cfg, width=width, steps=steps, init=init, lr=cfg.finetune_lr,
                               negatives=plan["negatives"], zoom=plan["zoom"], min_side=plan["min_side"],
                               min_pixels=plan["min_pixels"], positives=plan.get("positives", 0.5),
-                              confusers=plan.get("confusers", ()), scale=scale, quiet=quiet)
+                              confusers=plan.get("confusers", ()), scale=scale, mine=plan.get("mine", 0.0),
+                              quiet=quiet)
     out_dir = Path(out_dir)
     in_w, in_h = int(round(spec.width * scale)), int(round(spec.height * scale))
     export_onnx(net, out_dir / f"{name}.onnx", height=in_h, width=in_w)
@@ -436,6 +501,7 @@ def _finetune_one(a) -> TrainResult:
         "training": {"seed": res.seed, "steps": steps, "sampling": plan, "init": "shared 20-class pretraining",
                      "pretrain_seed": detector_seed(cfg.seed, "pretrain"), "pretrain_steps": cfg.pretrain_steps,
                      "seconds": round(res.seconds, 1), "final_loss": round(res.final_loss, 4), "config": cfg.to_json(),
+                     **({"mined_false_positives": res.mined} if res.mined else {}),
                      "data": data},
         "command": command,
     }

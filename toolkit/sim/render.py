@@ -10,6 +10,7 @@ operations: no Python loop over pixels.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,7 +20,7 @@ from ..messages import CameraIntrinsics
 from ..transforms import Transform, quat_to_matrix
 from .camera import default_intrinsics
 from .shapes import (BAND, CHECK, DOTS, GRAIN, HSTRIPE, NOISE, PLAIN, RIBS, RINGS, STATIC_MATERIALS, VSTRIPE,
-                     MaterialTable, Mesh, box, class_mesh)
+                     Material, MaterialTable, Mesh, box, class_mesh)
 from .world import CONTAINER_WALL, WorldSpec
 
 INVALID = o3d.t.geometry.RaycastingScene.INVALID_ID
@@ -100,8 +101,11 @@ class SceneModel:
     """The ray-casting scene of a world plus per-geometry and per-triangle lookup tables; built once,
     shared by the camera renderer and the lidar."""
 
-    def __init__(self, world: WorldSpec) -> None:
+    def __init__(self, world: WorldSpec, looks: Mapping[str, Material] | None = None) -> None:
+        """``looks`` replaces static materials by key: ``floor``, ``wall``, ``obstacle`` or an obstacle's
+        id (the detectors' domain randomization and hand-written test looks); default: STATIC_MATERIALS."""
         self.world = world
+        looks = dict(looks or {})
         mats = MaterialTable()
         scene = o3d.t.geometry.RaycastingScene()
         geom_object: list[int] = []
@@ -125,14 +129,15 @@ class SceneModel:
 
         xmin, ymin, xmax, ymax = world.bounds
         margin = 2.0 if world.environment == "indoor" else 40.0
-        floor_mat = mats.id(STATIC_MATERIALS[f"floor_{world.environment}"])
+        floor_mat = mats.id(looks.get("floor", STATIC_MATERIALS[f"floor_{world.environment}"]))
         floor = box(((xmin + xmax) / 2, (ymin + ymax) / 2, -0.05), (xmax - xmin + 2 * margin, ymax - ymin + 2 * margin, 0.1), floor_mat)
         add(floor, -1, 0.0, (0.0, 0.0, 0.0))
-        wall_mat = mats.id(STATIC_MATERIALS["wall"])
-        obst_mat = mats.id(STATIC_MATERIALS[f"obstacle_{world.environment}"])
+        wall_mat = mats.id(looks.get("wall", STATIC_MATERIALS["wall"]))
+        obst_mat = mats.id(looks.get("obstacle", STATIC_MATERIALS[f"obstacle_{world.environment}"]))
         for ob in world.obstacles:
             center = (ob.x, ob.y, ob.size[2] / 2)
-            mesh = box((0, 0, 0), ob.size, wall_mat if ob.kind == "wall" else obst_mat).transformed(object_rotation(ob.yaw), center)
+            mat = mats.id(looks[ob.id]) if ob.id in looks else (wall_mat if ob.kind == "wall" else obst_mat)
+            mesh = box((0, 0, 0), ob.size, mat).transformed(object_rotation(ob.yaw), center)
             add(mesh, -1, ob.yaw, center)
         for i, o in enumerate(world.objects):
             mesh = class_mesh(o.class_name, o.size, o.variant, mats, CONTAINER_WALL).transformed(object_rotation(o.yaw), o.position)
