@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .messages import BehaviorType
+
 
 @dataclass(frozen=True)
 class ObjectClass:
@@ -52,7 +54,7 @@ SUPPORTS: frozenset[str] = frozenset(c.name for c in CLASSES if c.support or c.c
 # also derived from simulator geometry as ground truth.
 RELATIONS: tuple[str, ...] = ("inside", "on", "near", "left_of", "right_of", "in_front_of", "behind")
 
-BEHAVIOR_TYPES: tuple[str, ...] = ("navigate", "retrieve", "pickup")
+BEHAVIOR_TYPES: tuple[str, ...] = tuple(t.value for t in BehaviorType)  # navigate, retrieve, pickup
 
 
 def class_index(name: str) -> int:

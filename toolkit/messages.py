@@ -7,6 +7,7 @@ ROS frames (``map``, ``odom``, ``base_link``, camera optical frame). Stages take
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 from functools import cached_property
 from typing import Any, Callable, Mapping
 
@@ -110,28 +111,43 @@ class Observation3D:
     num_points: int = 0
 
 
+class AnnotationKind(StrEnum):
+    """What an annotation says (a ``str``: compares equal to "exists" and "relation")."""
+
+    EXISTS = "exists"
+    RELATION = "relation"
+
+
+class BehaviorType(StrEnum):
+    """The behaviors the policy chooses from (a ``str``: compares equal to "navigate", ...)."""
+
+    NAVIGATE = "navigate"
+    RETRIEVE = "retrieve"
+    PICKUP = "pickup"
+
+
 @dataclass(frozen=True)
 class Annotation:
     """What language implies about the unseen world: ``exists(subject)`` or ``relation(subject, reference)``."""
 
-    kind: str  # "exists" or "relation"
+    kind: str  # an AnnotationKind
     subject: str  # class name
-    relation: str | None = None  # one of classes.RELATIONS when kind == "relation"
-    reference: str | None = None  # class name when kind == "relation"
+    relation: str | None = None  # one of classes.RELATIONS when kind is RELATION
+    reference: str | None = None  # class name when kind is RELATION
 
     def to_json(self) -> dict:
-        if self.kind == "exists":
+        if self.kind == AnnotationKind.EXISTS:
             return {"kind": "exists", "class": self.subject}
         return {"kind": "relation", "relation": self.relation, "subject": self.subject, "reference": self.reference}
 
     @staticmethod
     def from_json(d: Mapping[str, Any]) -> "Annotation":
-        if d.get("kind") == "exists":
-            return Annotation("exists", str(d["class"]))
-        return Annotation("relation", str(d["subject"]), str(d["relation"]), str(d["reference"]))
+        if d.get("kind") == AnnotationKind.EXISTS:
+            return Annotation(AnnotationKind.EXISTS, str(d["class"]))
+        return Annotation(AnnotationKind.RELATION, str(d["subject"]), str(d["relation"]), str(d["reference"]))
 
     def __str__(self) -> str:
-        if self.kind == "exists":
+        if self.kind == AnnotationKind.EXISTS:
             return f"exists({self.subject})"
         return f"{self.relation}({self.subject}, {self.reference})"
 
@@ -179,7 +195,7 @@ class WorldHypothesis:
 class Behavior:
     """A behavior: type (navigate, retrieve, pickup), target object and a goal pose next to it."""
 
-    type: str
+    type: str  # a BehaviorType
     target: str  # object id
     target_class: str = ""
     probability: float = 1.0

@@ -104,6 +104,7 @@ def test_giving_up_on_a_place_refutes_what_is_uncertain_there_and_resamples_else
 
 def test_giving_up_on_a_container_makes_other_containers_likelier_for_its_hypotheses():
     from toolkit.classes import CLASS_NAMES
+    from toolkit.mapping.keys import Parent
     from toolkit.mapping.semantic_map import GIVE_UP_SLOT_LOGMISS
 
     m = SemanticMap(MapConfig(particles=4, bounds=(-5, -5, 5, 5)), np.random.default_rng(1))
@@ -111,7 +112,7 @@ def test_giving_up_on_a_container_makes_other_containers_likelier_for_its_hypoth
     m.observe(make_frame(0, 0, 0, 0), [make_obs("box", (2.0, 1.0, 0.2), score=0.95, extent=(0.5, 0.4, 0.4))], {"box"})
     ball = CLASS_NAMES.index("ball")
     holders = {id(p.layer): p.layer for p in m.particles for q in p.predicted if q.class_name == "ball" and q.parent
-               and q.parent[0] == "L"}
+               and q.parent[0] == Parent.LANDMARK}
     assert holders, "no world put the ball in the seen box"
     before = {k: lay.slot_logmiss[:, ball].copy() for k, lay in holders.items()}
     m.give_up((2.0, 1.0), radius=0.6)

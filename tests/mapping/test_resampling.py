@@ -2,6 +2,8 @@ import numpy as np
 
 from toolkit.classes import CLASS_NAMES
 from toolkit.mapping import MapConfig, SemanticMap
+from toolkit.mapping.keys import Assoc
+from toolkit.mapping.metric import FrameObservations
 from toolkit.mapping.particle import Predicted
 
 from maphelpers import make_frame, make_obs
@@ -36,8 +38,7 @@ def test_copies_share_a_layer_until_they_diverge():
     before = shared.size
     a, b = m.particles[0], m.particles[1]
     b.layer = shared.copy()  # what _update does on write
-    b.layer.apply(__import__("toolkit.mapping.metric", fromlist=["x"]).FrameObservations(
-        10**8, np.zeros(3), np.zeros(3), [make_obs("mug", (2.0, 1.0, 0.05))]), ((0, "N"),))
+    b.layer.apply(FrameObservations(10**8, np.zeros(3), np.zeros(3), [make_obs("mug", (2.0, 1.0, 0.05))]), ((0, Assoc.NEW),))
     assert a.layer.size == before and b.layer.size == before + 1  # the copy is independent (gtsam.ISAM2(other))
     assert a.layer.isam.calculateEstimate().size() < b.layer.isam.calculateEstimate().size()
 

@@ -16,8 +16,9 @@ import math
 import numpy as np
 
 from ..classes import BY_NAME, CLASS_NAMES, CONTAINERS, SUPPORTS
-from ..messages import Annotation
+from ..messages import Annotation, AnnotationKind
 from .config import MapConfig
+from .keys import Parent
 from .particle import Particle, Predicted, slot_position
 from .relations import geometric_relations
 from .visibility import ExploredGrid
@@ -39,14 +40,14 @@ def satisfied(p: Particle, ann: Annotation) -> bool:
     classes = lay.classes()
     real = lay.kept()  # an uncertain landmark stands for its annotation like a hypothesis does
     s = CLASS_NAMES.index(ann.subject)
-    if ann.kind == "exists":
+    if ann.kind == AnnotationKind.EXISTS:
         return bool(np.any((classes == s) & real)) or any(q.cls == s for q in p.predicted)
     r = CLASS_NAMES.index(ann.reference)
     for q in p.predicted:
         if q.cls == s and q.relation == ann.relation and q.parent is not None:
-            if q.parent[0] == "L" and classes[q.parent[1]] == r and real[q.parent[1]]:
+            if q.parent[0] == Parent.LANDMARK and classes[q.parent[1]] == r and real[q.parent[1]]:
                 return True
-            if q.parent[0] == "P":
+            if q.parent[0] == Parent.PREDICTED:
                 par = p.find(q.parent[1])
                 if par is not None and par.cls == r:
                     return True
@@ -67,7 +68,7 @@ def _satisfied_by_seen(layer, ann: Annotation) -> bool:
     classes = layer.classes()
     real = layer.existing()  # believed objects only: an uncertain one does not end the search
     s = CLASS_NAMES.index(ann.subject)
-    if ann.kind == "exists":
+    if ann.kind == AnnotationKind.EXISTS:
         return bool(np.any((classes == s) & real))
     r = CLASS_NAMES.index(ann.reference)
     return any(rel == ann.relation and classes[a] == s and classes[b] == r and real[a] and real[b]
@@ -86,7 +87,7 @@ def prune(p: Particle, annotations) -> int:
 def ensure(p: Particle, annotations, grid: ExploredGrid, cfg: MapConfig, rng: np.random.Generator, robot_yaw: float) -> int:
     """Sample hypotheses for the annotations this particle does not satisfy; return how many."""
     made = 0
-    ordered = [a for a in annotations if a.kind != "exists"] + [a for a in annotations if a.kind == "exists"]
+    ordered = [a for a in annotations if a.kind != AnnotationKind.EXISTS] + [a for a in annotations if a.kind == AnnotationKind.EXISTS]
     for ann in ordered:
         if not satisfied(p, ann):
             _sample(p, ann, grid, cfg, rng, robot_yaw)
@@ -105,7 +106,7 @@ def _free_position(p: Particle, grid: ExploredGrid, rng, cls: int, cfg: MapConfi
 
 def _sample(p: Particle, ann: Annotation, grid: ExploredGrid, cfg: MapConfig, rng, robot_yaw: float) -> None:
     s = CLASS_NAMES.index(ann.subject)
-    if ann.kind == "exists":
+    if ann.kind == AnnotationKind.EXISTS:
         q = _free_position(p, grid, rng, s, cfg)
         q.annotation = str(ann)
         p.predicted.append(q)
@@ -118,11 +119,11 @@ def _sample(p: Particle, ann: Annotation, grid: ExploredGrid, cfg: MapConfig, rn
     weights: list[float] = []
     classes = lay.classes()
     for j in np.nonzero((classes == r) & lay.kept())[0]:
-        cands.append(("L", int(j)))
+        cands.append((Parent.LANDMARK, int(j)))
         weights.append(math.exp(lay.slot_logmiss[j, s]) if slot_rel else 1.0)
     for q in p.predicted:
         if q.cls == r:
-            cands.append(("P", q.id))
+            cands.append((Parent.PREDICTED, q.id))
             weights.append(1.0)
     cands.append(("new",))
     weights.append(cfg.new_reference_weight * max(grid.unexplored_fraction(), 1e-3))
@@ -132,11 +133,11 @@ def _sample(p: Particle, ann: Annotation, grid: ExploredGrid, cfg: MapConfig, rn
         ref = _free_position(p, grid, rng, r, cfg)
         ref.annotation = str(ann)
         p.predicted.append(ref)
-        parent = ("P", ref.id)
+        parent = (Parent.PREDICTED, ref.id)
         pm, pe, pc = ref.mean, np.asarray(ref.size), ref.cov
     else:
         parent = choice
-        if choice[0] == "L":
+        if choice[0] == Parent.LANDMARK:
             j = choice[1]
             pm, pe, pc = lay.mean[j], lay.sizes()[j], lay.cov[j]
         else:
@@ -157,7 +158,7 @@ def check_annotation(ann: Annotation) -> str | None:
     """Why an annotation cannot be mapped, or None."""
     if ann.subject not in CLASS_NAMES:
         return f"unknown class {ann.subject!r} in {ann}"
-    if ann.kind == "exists":
+    if ann.kind == AnnotationKind.EXISTS:
         return None
     if ann.reference not in CLASS_NAMES:
         return f"unknown class {ann.reference!r} in {ann}"

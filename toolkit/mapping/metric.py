@@ -22,6 +22,7 @@ from ..classes import BY_NAME, CLASS_NAMES
 from ..perception.calibrate import logit
 from .config import MapConfig
 from .geometry import bearing_range, between, compose
+from .keys import Assoc
 
 NUM_CLASSES = len(CLASS_NAMES)
 CLASS_SIZES = np.array([BY_NAME[c].size for c in CLASS_NAMES], dtype=float)
@@ -202,8 +203,8 @@ class MetricLayer:
     def apply(self, fo: FrameObservations, entries: tuple) -> list[int]:
         """Add this frame's associated observations; return the landmark index of each entry.
 
-        ``entries`` are ``(k, "L", j)`` (observation k of landmark j), ``(k, "N")`` (a new landmark) or
-        ``(k, "H", mean, cov)`` (a language hypothesis confirmed: a new landmark whose prior is the
+        ``entries`` are ``(k, Assoc.LANDMARK, j)`` (observation k of landmark j), ``(k, Assoc.NEW)`` (a new
+        landmark) or ``(k, Assoc.HYPOTHESIS, mean, cov)`` (a language hypothesis confirmed: a new landmark whose prior is the
         hypothesis, as a GTSAM prior factor).
         """
         if not entries:
@@ -218,7 +219,7 @@ class MetricLayer:
             k = e[0]
             zb = fo.z_base[k]
             rb = fo.r_base[k]
-            if e[1] == "L":
+            if e[1] == Assoc.LANDMARK:
                 j = int(e[2])
                 # detected again: the detection itself (p_detect vs the spot's false-detection rate) and its score
                 gain = math.log(self.cfg.p_detect / self.cfg.false_detection_rate) + fo.evidence[k]
@@ -244,7 +245,7 @@ class MetricLayer:
         guess = np.array([pose[0] + c * zb[0] - s * zb[1], pose[1] + s * zb[0] + c * zb[1], zb[2]])
         j = self.size
         values.insert(L(j), gtsam.Point2(guess[0], guess[1]))
-        if e[1] == "H":
+        if e[1] == Assoc.HYPOTHESIS:
             mean = np.asarray(e[2], dtype=float)
             cov = np.asarray(e[3], dtype=float).reshape(3, 3)
             prior_mean, prior_cov = mean[:2], cov[:2, :2]

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..classes import BY_NAME, CLASS_NAMES
+from .keys import Parent
 from .metric import MetricLayer
 
 CONTAINER_FLOOR = 0.02  # wall/floor thickness of open containers, as the simulator builds them
@@ -20,7 +21,7 @@ class Predicted:
     cls: int
     mean: np.ndarray  # (3,) map frame
     cov: np.ndarray  # (3, 3)
-    parent: tuple | None = None  # ("L", landmark index) or ("P", predicted id)
+    parent: tuple | None = None  # (Parent.LANDMARK, landmark index) or (Parent.PREDICTED, predicted id)
     relation: str | None = None  # inside, on, near, ... to its parent
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))  # xy offset from the parent
     logmiss: float = 0.0  # accumulated log P(escaped detection) from negative evidence
@@ -73,7 +74,7 @@ class Particle:
         while changed:
             changed = False
             for q in self.predicted:
-                if q.id not in drop and q.parent and q.parent[0] == "P" and q.parent[1] in drop:
+                if q.id not in drop and q.parent and q.parent[0] == Parent.PREDICTED and q.parent[1] in drop:
                     drop.add(q.id)
                     changed = True
         self.predicted = [q for q in self.predicted if q.id not in drop]
@@ -85,7 +86,7 @@ class Particle:
             for q in self.predicted:
                 if q.parent is None:
                     continue
-                if q.parent[0] == "L":
+                if q.parent[0] == Parent.LANDMARK:
                     j = q.parent[1]
                     pm, pc, pe = lay.mean[j], lay.cov[j], lay.sizes()[j]
                 else:
