@@ -89,7 +89,7 @@ def save_example(ws: Workspace, user: User, eid: str, body: dict, version: int, 
             "kind": ANNOTATED_KIND, "annotator": old.get("annotator", user.name), "annotated_at": old.get("annotated_at", t),
             "edited_by": user.name, "edited_at": t, "version": version + 1, "status": "submitted",
             "double": bool(item and item.get("double")), "source": (item or {}).get("source", old.get("source", "typed")),
-            "history": history[-50:],
+            "history": history,
         }
         if second:
             doc["origin"]["annotator"] = user.name

@@ -74,6 +74,10 @@ class Retrainer:
             st["progress"] = round((done + frac) / max(1, len(stages)), 3)
         return st
 
+    def _finished(self) -> dict:
+        st = self.ws.read_state(STATE, {"state": "idle"})
+        return st.get("last", {"state": "idle"}) if st.get("state") == "running" else st
+
     def _save(self, st: dict) -> None:
         write_json_atomic(self.ws.meta / STATE, st, indent=1)
 
@@ -87,9 +91,10 @@ class Retrainer:
             if self.running:
                 raise AnnotateError("a retraining is already running")
             self._stop = False
+            self._save({"state": "running", "stage": "prepare", "stages": ["prepare"], "started": now(), "stage_started_s": time.time(),
+                        "last": self._finished()})
             self._thread = threading.Thread(target=self.run, kwargs={"folds": folds, "evaluate": evaluate, "include_submitted": include_submitted}, daemon=True)
             self._thread.start()
-        time.sleep(0.05)
         return self.status()
 
     def stop(self) -> bool:
@@ -120,6 +125,8 @@ class Retrainer:
 
     def run(self, *, folds: int = DEFAULT_FOLDS, evaluate: bool = True, include_submitted: bool = False) -> dict:
         prev = self.ws.read_state(STATE, {"state": "idle"})
+        if prev.get("state") == "running":  # written by start(): what was there before it is kept in "last"
+            prev = prev.get("last", {"state": "idle"})
         expected = {**EXPECTED_S, **prev.get("durations", {})}
         st: dict = {"state": "running", "started": now(), "model_dir": str(self.model_dir), "expected": expected,
                     "durations": dict(prev.get("durations", {})), "before": None, "after": None, "error": None}
