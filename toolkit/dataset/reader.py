@@ -14,10 +14,25 @@ import pyarrow.parquet as pq
 from ..errors import DatasetError
 from ..messages import CameraIntrinsics, Frame, LaserScan
 from ..transforms import Transform
-from .format import FORMAT_NAME, FRAMES_PATH, INFO_PATH, SUPPORTED_MAJOR, WORLD_PATH, stream_path
+from .format import FORMAT_NAME, FRAMES_PATH, FRAMES_SCHEMA, INFO_PATH, SUPPORTED_MAJOR, WORLD_PATH, stream_path
+from .info import info_problems
 
 # Without camera_info, a RealSense D435 colour camera's horizontal field of view (documented fallback).
 DEFAULT_HFOV_DEG = 69.4
+
+
+def open_parquet(path: Path) -> pq.ParquetFile:
+    try:
+        return pq.ParquetFile(path)
+    except Exception as e:  # noqa: BLE001 - arrow raises several types for broken files
+        raise DatasetError(f"{path}: not a readable Parquet file ({e}); the dataset is damaged, re-ingest the log") from None
+
+
+def read_parquet(path: Path, columns: list[str] | None = None):
+    try:
+        return pq.read_table(path, columns=columns)
+    except Exception as e:  # noqa: BLE001
+        raise DatasetError(f"{path}: not a readable Parquet file ({e}); the dataset is damaged, re-ingest the log") from None
 
 
 class RowReader:
@@ -25,7 +40,7 @@ class RowReader:
 
     def __init__(self, path: Path, columns: list[str] | None = None) -> None:
         self.path = path
-        self.file = pq.ParquetFile(path)
+        self.file = open_parquet(path)
         self.columns = columns
         md = self.file.metadata
         self.starts = [0]
@@ -40,7 +55,11 @@ class RowReader:
             raise DatasetError(f"{self.path}: row {i} out of range (the table has {self.num_rows} rows)")
         g = bisect.bisect_right(self.starts, i) - 1
         if g != self._group:
-            t = self.file.read_row_group(g, columns=self.columns)
+            try:
+                t = self.file.read_row_group(g, columns=self.columns)
+            except Exception as e:  # noqa: BLE001 - arrow raises several types for damaged pages
+                raise DatasetError(f"{self.path}: row group {g} (rows {self.starts[g]}..{self.starts[g + 1] - 1}) "
+                                   f"cannot be read: {e}; the dataset is damaged, re-ingest the log") from None
             self._cols = {name: t.column(name) for name in t.column_names}
             self._group = g
         j = i - self.starts[g]
@@ -106,7 +125,10 @@ class Dataset:
     def __init__(self, path: Path, info: dict) -> None:
         self.path = path
         self.info = info
-        self._frames = pq.read_table(path / FRAMES_PATH)
+        self._frames = read_parquet(path / FRAMES_PATH)
+        missing = [f.name for f in FRAMES_SCHEMA if f.name not in self._frames.column_names]
+        if missing:
+            raise DatasetError(f"{path / FRAMES_PATH}: columns {missing} are missing; re-ingest the log")
         self._intrinsics = self._make_intrinsics()
 
     @staticmethod
@@ -121,6 +143,12 @@ class Dataset:
             info = json.loads(info_path.read_text(encoding="utf-8"))
         except ValueError as e:
             raise DatasetError(f"{info_path}: not valid JSON: {e}") from None
+        if isinstance(info, dict) and info.get("format") not in (None, FORMAT_NAME):
+            raise DatasetError(f"{info_path}: format is {info.get('format')!r}, expected {FORMAT_NAME!r}")
+        problems = info_problems(info)
+        if problems:
+            more = f" (and {len(problems) - 1} more; `aptk dataset validate` lists them)" if len(problems) > 1 else ""
+            raise DatasetError(f"{info_path}: {problems[0]}{more}")
         if info.get("format") != FORMAT_NAME:
             raise DatasetError(f"{info_path}: format is {info.get('format')!r}, expected {FORMAT_NAME!r}")
         ver = str(info.get("format_version", ""))
@@ -152,7 +180,7 @@ class Dataset:
         p = self.path / stream_path(stream)
         if not p.is_file():
             raise DatasetError(f"{self.path}: the dataset has no {stream} stream")
-        return pq.read_table(p, columns=columns)
+        return read_parquet(p, columns)
 
     @property
     def intrinsics(self) -> CameraIntrinsics:
@@ -181,7 +209,10 @@ class Dataset:
             return None
         from ..sim.world import parse_world_text
 
-        d = json.loads(p.read_text(encoding="utf-8"))
+        try:
+            d = json.loads(p.read_text(encoding="utf-8"))
+        except ValueError as e:
+            raise DatasetError(f"{p}: not valid JSON: {e}") from None
         spec = d.get("spec", d) if isinstance(d, dict) else d
         return parse_world_text(json.dumps(spec), f"{p} (from /sim/world)")
 
@@ -193,6 +224,7 @@ class Dataset:
     def frames(self, start: int = 0, stop: int | None = None) -> Iterator[Frame]:
         """Synchronized frames; rgb/depth are decoded when first accessed."""
         img_cols = ["width", "height", "encoding", "format", "step", "depth_scale", "data"]
+        self._check_streams()
         rgb = RowReader(self.path / stream_path("rgb"), img_cols) if self.has_stream("rgb") else None
         depth = RowReader(self.path / stream_path("depth"), img_cols) if self.has_stream("depth") else None
         scans = RowReader(self.path / stream_path("scan")) if self.has_stream("scan") else None
@@ -219,13 +251,25 @@ class Dataset:
                 intrinsics=intr,
                 camera_pose=Transform.from_pose7(fr["camera_pose"]),
                 base_pose=Transform.from_pose7(base),
-                rgb_source=(lambda r=rrec: decode_color(r)) if rrec else (lambda: np.zeros((intr.height, intr.width, 3), np.uint8)),
-                depth_source=(lambda r=drec: decode_depth(r)) if drec else (lambda: np.zeros((intr.height, intr.width), np.float32)),
+                rgb_source=_named(decode_color, rrec, k, fr["rgb_row"], rgb.path),
+                depth_source=(_named(decode_depth, drec, k, fr["depth_row"], depth.path) if drec
+                              else (lambda: np.zeros((intr.height, intr.width), np.float32))),
                 scan=scan,
                 ground_truth=gt,
                 index=int(fr["frame_index"]),
                 odom_pose=Transform.from_pose7(fr["odom_pose"]) if fr["odom_pose"] is not None else None,
             )
+
+    def _check_streams(self) -> None:
+        """A frame index that points into a stream whose file is gone is an error, not black images."""
+        if not len(self):
+            return
+        if not self.has_stream("rgb"):
+            raise DatasetError(f"{self.path}: {stream_path('rgb')} is missing but frames.parquet indexes "
+                               f"{len(self)} RGB frames; the dataset is incomplete, re-ingest the log")
+        if not self.has_stream("depth") and (self._frames.column("depth_row").to_numpy() >= 0).any():
+            raise DatasetError(f"{self.path}: {stream_path('depth')} is missing but frames.parquet points into it; "
+                               f"the dataset is incomplete, re-ingest the log")
 
     def _laser_pose(self) -> dict[str, Transform]:
         """base_link <- laser from the static TF, per laser frame id."""
@@ -234,3 +278,17 @@ class Dataset:
         for frame, pose in (cam.get("base_link") or {}).items():
             out[frame] = Transform.from_pose7(pose)
         return out
+
+
+def _named(decode, rec: dict[str, Any], frame: int, row: int, path: Path):
+    """A lazy decoder whose error names the frame, the row and the file."""
+
+    def run():
+        try:
+            return decode(rec)
+        except DatasetError as e:
+            raise DatasetError(f"frame {frame}: {path} row {row}: {e}") from None
+        except ValueError as e:  # raw data of the wrong length for its width, height and step
+            raise DatasetError(f"frame {frame}: {path} row {row}: the image cannot be decoded: {e}") from None
+
+    return run

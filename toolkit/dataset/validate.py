@@ -7,13 +7,17 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 
+from ..errors import DatasetError
 from .format import FORMAT_NAME, FRAMES_PATH, FRAMES_SCHEMA, INFO_PATH, STREAM_SCHEMAS, SUPPORTED_MAJOR, stream_path
+from .info import info_problems
+
+MAX_DECODE_PROBLEMS = 20
 
 
-def validate(path: str | Path, *, decode: int = 3) -> list[str]:
-    """Problems found (empty: valid). ``decode`` frames from the start, middle and end are decoded."""
+def validate(path: str | Path, *, decode: int = 3, full: bool = False) -> list[str]:
+    """Problems found (empty: valid). ``decode`` frames from the start, middle and end are decoded;
+    ``full`` decodes every frame and reads every row group of every stream."""
     root = Path(path)
-    problems: list[str] = []
     ip = root / INFO_PATH
     if not ip.is_file():
         return [f"{ip}: missing (not an aptk dataset)"]
@@ -21,6 +25,38 @@ def validate(path: str | Path, *, decode: int = 3) -> list[str]:
         info = json.loads(ip.read_text(encoding="utf-8"))
     except ValueError as e:
         return [f"{ip}: not valid JSON: {e}"]
+    shape = info_problems(info)
+    if shape:
+        return [f"{ip}: {p}" for p in shape]
+    problems = _check_info(info, ip)
+    rows = _check_streams(root, info, ip, problems, full)
+    fp = root / FRAMES_PATH
+    if not fp.is_file():
+        problems.append(f"{fp}: missing")
+        return problems
+    try:
+        frames = pq.read_table(fp)
+    except Exception as e:  # noqa: BLE001 - arrow raises several types for broken files
+        problems.append(f"{fp}: not a readable Parquet file: {e}")
+        return problems
+    for f in FRAMES_SCHEMA:
+        if f.name not in frames.column_names:
+            problems.append(f"{fp}: column {f.name!r} is missing")
+    if problems:
+        return problems
+    n = frames.num_rows
+    if n == 0:
+        problems.append(f"{fp}: no frames (nothing to replay: the log had no camera, or every frame was dropped; "
+                        f"see sync.dropped in {INFO_PATH})")
+        return problems
+    _check_frame_index(frames, info, rows, fp, problems)
+    if not problems and decode:
+        _decode_frames(root, n, decode, full, problems)
+    return problems
+
+
+def _check_info(info: dict, ip: Path) -> list[str]:
+    problems: list[str] = []
     if info.get("format") != FORMAT_NAME:
         problems.append(f"{ip}: format is {info.get('format')!r}, expected {FORMAT_NAME!r}")
     try:
@@ -31,6 +67,10 @@ def validate(path: str | Path, *, decode: int = 3) -> list[str]:
     for key in ("sources", "profile", "topics", "sync", "streams", "start_ns", "end_ns"):
         if key not in info:
             problems.append(f"{ip}: key {key!r} is missing")
+    return problems
+
+
+def _check_streams(root: Path, info: dict, ip: Path, problems: list[str], full: bool) -> dict[str, int]:
     rows: dict[str, int] = {}
     for stream, meta in (info.get("streams") or {}).items():
         p = root / stream_path(stream)
@@ -46,8 +86,7 @@ def validate(path: str | Path, *, decode: int = 3) -> list[str]:
             problems.append(f"{p}: not a readable Parquet file: {e}")
             continue
         schema = pf.schema_arrow
-        want = STREAM_SCHEMAS[stream]
-        for f in want:
+        for f in STREAM_SCHEMAS[stream]:
             if f.name not in schema.names:
                 problems.append(f"{p}: column {f.name!r} is missing")
             elif not schema.field(f.name).type.equals(f.type):
@@ -55,23 +94,21 @@ def validate(path: str | Path, *, decode: int = 3) -> list[str]:
         rows[stream] = pf.metadata.num_rows
         if meta.get("rows") != pf.metadata.num_rows:
             problems.append(f"{p}: {pf.metadata.num_rows} rows but info.json says {meta.get('rows')}")
-    fp = root / FRAMES_PATH
-    if not fp.is_file():
-        problems.append(f"{fp}: missing")
-        return problems
-    frames = pq.read_table(fp)
-    for f in FRAMES_SCHEMA:
-        if f.name not in frames.column_names:
-            problems.append(f"{fp}: column {f.name!r} is missing")
-    if problems:
-        return problems
+        if full:  # every page read back: a damaged page shows here, not mid-replay
+            for g in range(pf.metadata.num_row_groups):
+                try:
+                    pf.read_row_group(g)
+                except Exception as e:  # noqa: BLE001
+                    problems.append(f"{p}: row group {g} cannot be read: {e}")
+    return rows
+
+
+def _check_frame_index(frames, info: dict, rows: dict[str, int], fp: Path, problems: list[str]) -> None:
     n = frames.num_rows
     if (info.get("sync") or {}).get("frames") != n:
         problems.append(f"{fp}: {n} frames but info.json sync.frames says {(info.get('sync') or {}).get('frames')}")
     for col, stream in (("rgb_row", "rgb"), ("depth_row", "depth"), ("scan_row", "scan"), ("ground_truth_row", "ground_truth")):
         vals = frames.column(col).to_numpy()
-        if len(vals) == 0:
-            continue
         lim = rows.get(stream, 0)
         bad = ((vals >= lim) | (vals < -1)).sum() if col != "rgb_row" else ((vals >= lim) | (vals < 0)).sum()
         if bad:
@@ -79,18 +116,29 @@ def validate(path: str | Path, *, decode: int = 3) -> list[str]:
     st = frames.column("stamp_ns").to_numpy()
     if len(st) > 1 and (st[1:] <= st[:-1]).any():
         problems.append(f"{fp}: stamp_ns is not strictly increasing")
-    if not problems and n and decode:
-        from .reader import Dataset
 
-        ds = Dataset.open(root)
-        picks = sorted({0, n // 2, n - 1})[:decode]
-        for i in picks:
-            fr = next(ds.frames(i, i + 1))
-            try:
-                rgb, depth = fr.rgb, fr.depth
-            except Exception as e:  # noqa: BLE001
-                problems.append(f"frame {i}: images cannot be decoded: {e}")
-                continue
-            if rgb.ndim != 3 or rgb.shape[2] != 3 or depth.ndim != 2:
-                problems.append(f"frame {i}: rgb {rgb.shape} / depth {depth.shape} have the wrong shape")
-    return problems
+
+def _decode_frames(root: Path, n: int, decode: int, full: bool, problems: list[str]) -> None:
+    from .reader import Dataset
+
+    ds = Dataset.open(root)
+    picks = range(n) if full else sorted({0, n // 2, n - 1})[:decode]
+    it, k, bad = None, -1, 0
+    for i in picks:
+        if it is None or not full:
+            it, k = ds.frames(i), i - 1
+        try:
+            while k < i:
+                fr = next(it)
+                k += 1
+            rgb, depth = fr.rgb, fr.depth
+        except DatasetError as e:
+            bad += 1
+            if bad <= MAX_DECODE_PROBLEMS:
+                problems.append(str(e) if str(e).startswith("frame ") else f"frame {i}: {e}")
+            it = None  # go on after the damaged frame
+            continue
+        if rgb.ndim != 3 or rgb.shape[2] != 3 or depth.ndim != 2:
+            problems.append(f"frame {i}: rgb {rgb.shape} / depth {depth.shape} have the wrong shape")
+    if bad > MAX_DECODE_PROBLEMS:
+        problems.append(f"... and {bad - MAX_DECODE_PROBLEMS} more frames that cannot be decoded ({bad} in all)")

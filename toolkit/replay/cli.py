@@ -110,6 +110,7 @@ def cmd_run(args) -> int:
     from .report import print_tasks
     from .results import write_results
 
+    check_outputs(args)
     world = load_world_arg(args)
     cfg0 = base_config(args, outdoor=world.environment == "outdoor")
     modes = modes_of(args.mode)
@@ -148,7 +149,23 @@ def parse_bounds(s: str | None):
         b = ()
     if len(b) != 4 or not (b[0] < b[2] and b[1] < b[3]):
         raise ConfigError(f"--bounds {s!r}: expected XMIN,YMIN,XMAX,YMAX with min < max")
+    from ..sim.world import check_bounds
+
+    why = check_bounds(b)
+    if why:
+        raise ConfigError(f"--bounds {s!r}: {why}")
     return b
+
+
+def check_outputs(args) -> None:
+    """--json and --rerun are checked before the run: a place that cannot be written fails now, not after it."""
+    from ..atomic import check_output_path
+
+    if getattr(args, "json", None):
+        check_output_path(args.json, what="--json")
+        check_output_path(Path(args.json).with_suffix(".parquet"), what="--json (its Parquet file)")
+    if getattr(args, "rerun", None):
+        check_output_path(args.rerun, what="--rerun")
 
 
 def cmd_replay(args) -> int:
@@ -157,7 +174,12 @@ def cmd_replay(args) -> int:
     from .open_loop import parse_instruction, replay
     from .results import write_results
 
+    check_outputs(args)
     ds = Dataset.open(args.dataset)
+    if len(ds) == 0:
+        from ..errors import DatasetError
+
+        raise DatasetError(f"{args.dataset}: the dataset has no frames; nothing to replay (see `aptk dataset info {args.dataset}`)")
     world = ds.world()
     instr = [parse_instruction(s) for s in args.instruction] if args.instruction else None
     cfg0 = base_config(args, outdoor=world is not None and world.environment == "outdoor")

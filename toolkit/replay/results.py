@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Mapping
 
-from ..atomic import atomic_path, write_json_atomic
+from ..atomic import atomic_path
 from ..errors import AptkError
 from .metrics import TABLE1_KEYS, RunMetrics
 
@@ -64,7 +64,6 @@ def write_results(path: str | Path, runs: list[dict[str, Any]], *, command: str 
 
     path = Path(path)
     doc = results_document(runs, command=command)
-    write_json_atomic(path, doc)
     rows = []
     for r in runs:
         row = {"mode": r["mode"], "source": r.get("source", {}).get("kind", ""), "world": r.get("source", {}).get("world") or "",
@@ -82,8 +81,11 @@ def write_results(path: str | Path, runs: list[dict[str, Any]], *, command: str 
                        + [("config_json", pa.string()), ("tasks_json", pa.string()), ("stages_json", pa.string()), ("command", pa.string())])
     table = pa.Table.from_pylist(rows, schema=schema)
     pq_path = path.with_suffix(".parquet")
-    with atomic_path(pq_path) as tmp:
-        pq.write_table(table, tmp, compression="zstd")
+    # both files complete before either is renamed, the JSON last: a failed or interrupted write
+    # leaves the old pair (a crash between the two renames, a new Parquet beside the old JSON)
+    with atomic_path(path) as tmp_json, atomic_path(pq_path) as tmp_pq:
+        pq.write_table(table, tmp_pq, compression="zstd")
+        Path(tmp_json).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     return path, pq_path
 
 

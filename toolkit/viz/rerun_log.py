@@ -62,9 +62,16 @@ class RerunRecording:
         self.rec = rr.RecordingStream("aptk", recording_id=recording_id, send_properties=False)
         bp = ap_vs_ep_blueprint(roots)
         self.path = Path(path) if path else None
+        self._tmp: Path | None = None
         if self.path is not None:
+            # written to a hidden sibling and renamed by close(): a failed or interrupted run keeps the old .rrd
+            from ..atomic import check_output_path, recover, temp_name
+
+            check_output_path(self.path, what="--rerun")
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.rec.save(self.path, default_blueprint=bp)
+            recover(self.path)
+            self._tmp = self.path.with_name(temp_name(self.path) + "rrd")
+            self.rec.save(self._tmp, default_blueprint=bp)
         elif spawn:
             try:
                 self.rec.spawn(default_blueprint=bp)
@@ -78,8 +85,20 @@ class RerunRecording:
         return RunLogger(self, root)
 
     def close(self) -> None:
+        """Finish the recording; the .rrd replaces ``path`` only when no exception is in flight (called
+        from a ``finally`` of a failing run, it is discarded and an old file at ``path`` stays)."""
+        import sys
+
         self.rec.flush()
         self.rec.disconnect()
+        if self._tmp is not None:
+            from ..atomic import replace_file
+
+            if sys.exc_info()[1] is None and self._tmp.exists():
+                replace_file(self._tmp, self.path)
+            else:
+                self._tmp.unlink(missing_ok=True)
+            self._tmp = None
 
 
 class RunLogger:
