@@ -50,6 +50,11 @@ def test_broken_world_is_an_error_row_and_the_sweep_goes_on(tmp_path, capsys):
     log = out / bad["log"]
     assert "Traceback" in log.read_text() and "WorldSpecError" in log.read_text()
     assert "1 episode(s) of this sweep failed" in printed and str(log) in printed
+    # the report's rerun command: the good episode alone, here, behaves as its row
+    assert main(["sweep", "episode", str(out), good["key"][:8]]) == 0
+    assert "behaves as the sweep's row" in capsys.readouterr().out
+    assert main(["sweep", "episode", str(out), "ffffffffffff"]) == 2
+    assert "no episode with key" in capsys.readouterr().err
 
 
 def _sweep_cmd(spec: Path, out: Path, *extra: str) -> list[str]:

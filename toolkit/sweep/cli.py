@@ -117,6 +117,7 @@ def cmd_episode(args) -> int:
             rr.close()
     print(ap_ep_table([entry]))
     print_tasks(entry)
+    print(compare_with_row(Path(args.sweep), ep, entry))
     if args.json:
         from ..replay.results import write_results
 
@@ -125,6 +126,26 @@ def cmd_episode(args) -> int:
     if args.rerun:
         print(f"wrote {args.rerun}")
     return 0
+
+
+BEHAVIOR_FIELDS = ("cycles", "detections", "behaviors_json", "first_task_success", "second_task_success")
+
+
+def compare_with_row(sweep_dir: Path, ep, entry) -> str:
+    """Does this rerun behave as the sweep's row says (the fields that do not depend on the machine)?"""
+    from . import rows
+
+    path = sweep_dir / rows.ROWS / f"{ep.key}.parquet"
+    if not path.is_file():
+        return "the sweep has no row for this episode yet"
+    import pyarrow.parquet as pq
+
+    old = pq.read_table(path).to_pylist()[0]
+    if old.get("error"):
+        return f"the sweep's row is an error: {old['error']}"
+    new = rows.row_from_entry(ep, entry, world_hash="")
+    diff = [f"{k} {old.get(k)!r} -> {new.get(k)!r}" for k in BEHAVIOR_FIELDS if old.get(k) != new.get(k)]
+    return ("behaves as the sweep's row (" + ", ".join(BEHAVIOR_FIELDS) + ")") if not diff else "differs from the sweep's row: " + "; ".join(diff)
 
 
 def cmd_specs(args) -> int:

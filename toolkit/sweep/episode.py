@@ -86,7 +86,7 @@ def execute(ep: Episode, logger) -> tuple[dict[str, Any], str]:
 
 def run_episode(ep: Episode, models: str) -> EpisodeResult:
     """The worker's job: the episode's row and log text, an error row when anything fails."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     log = TextLog()
     try:
@@ -99,5 +99,5 @@ def run_episode(ep: Episode, models: str) -> EpisodeResult:
     except Exception as e:  # noqa: BLE001 - every failure of one episode is that episode's error row
         log.lines.append(traceback.format_exc())
         row = rows.error_row(ep, e)
-    row.update(wall_s=time.perf_counter() - t0, host=socket.gethostname(), pid=os.getpid(), started_utc=started)
+    row.update(wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0, host=socket.gethostname(), pid=os.getpid(), started_utc=started)
     return EpisodeResult(ep.key, row, "\n".join(log.lines) + "\n")

@@ -34,11 +34,11 @@ def canonical(obj: Any) -> bytes:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str).encode("utf-8")
 
 
-def tree_hash(paths: list[Path], root: Path) -> str:
-    """sha256 over the relative names and bytes of ``paths`` (sorted)."""
+def tree_hash(paths: list[tuple[str, Path]]) -> str:
+    """sha256 over (name, bytes) pairs, sorted by name."""
     h = hashlib.sha256()
-    for p in sorted(paths):
-        h.update(str(p.relative_to(root)).encode("utf-8") + b"\0")
+    for name, p in sorted(paths):
+        h.update(name.encode("utf-8") + b"\0")
         h.update(_sha(p.read_bytes()).encode("ascii"))
     return h.hexdigest()
 
@@ -53,17 +53,14 @@ def model_dirs() -> tuple[Path, Path]:
 @lru_cache(maxsize=1)
 def models_version() -> str:
     """Hash of the trained models this process would load (language models and detector bank)."""
-    files: list[Path] = []
-    dirs = model_dirs()
-    for d in dirs:
-        files += [p for p in d.rglob("*") if p.is_file()]
-    return tree_hash(files, dirs[0].parent)[:KEY_CHARS]
+    files = [(f"{d.name}/{p.relative_to(d)}", p) for d in model_dirs() for p in d.rglob("*") if p.is_file()]
+    return tree_hash(files)[:KEY_CHARS]
 
 
 @lru_cache(maxsize=1)
 def generator_version() -> str:
     files = list((_TOOLKIT / "sim").glob("*.py")) + [_TOOLKIT / "classes.py"]
-    return tree_hash(files, _TOOLKIT)[:KEY_CHARS]
+    return tree_hash([(str(p.relative_to(_TOOLKIT)), p) for p in files])[:KEY_CHARS]
 
 
 def file_content_hash(text: bytes) -> str:

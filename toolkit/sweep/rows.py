@@ -10,6 +10,7 @@ Columns: docs/scale.md.
 from __future__ import annotations
 
 import json
+import os
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -17,7 +18,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..atomic import atomic_path, write_text_atomic
+from ..atomic import atomic_path
 from ..replay.metrics import TABLE1_KEYS
 from .spec import Episode
 
@@ -32,13 +33,13 @@ SCHEMA = pa.schema(
     + [(k, pa.bool_() if k.endswith("_success") else pa.float64()) for k in TABLE1_KEYS]
     + [("both_success", pa.bool_()), ("cycles", pa.int64()), ("detections", pa.int64()), ("behaviors_json", pa.string()),
        ("tasks_json", pa.string()), ("counts_json", pa.string()), ("stages_json", pa.string()),
-       ("detectors_json", pa.string()), ("sim_time_s", pa.float64()), ("wall_s", pa.float64()), ("host", pa.string()),
+       ("detectors_json", pa.string()), ("sim_time_s", pa.float64()), ("wall_s", pa.float64()), ("cpu_s", pa.float64()), ("host", pa.string()),
        ("pid", pa.int64()), ("started_utc", pa.string()), ("error", pa.string()), ("error_type", pa.string()),
        ("log", pa.string()), ("content_hash", pa.string()), ("world_hash", pa.string()), ("models", pa.string()),
        ("aptk_version", pa.string())]
 )
 # Fields that depend on where and when an episode ran, not on what it computed.
-PLACE_FIELDS = ("wall_s", "host", "pid", "started_utc")
+PLACE_FIELDS = ("wall_s", "cpu_s", "host", "pid", "started_utc")
 # Fields measured with this machine's wall clock whatever clock the closed loop charges: per-stage timings.
 WALL_FIELDS = ("stages_json", "behavior_inference_s_per_world")
 
@@ -105,8 +106,14 @@ def write_row(sweep_dir: Path, row: dict[str, Any]) -> Path:
 
 
 def write_log(sweep_dir: Path, key: str, text: str) -> Path:
+    """The episode's log, renamed into place whole (a kill never leaves half of one) but not fsync'ed:
+    the row is what must survive a power loss; its log is a diagnostic (two fsyncs would double the
+    per-episode bookkeeping)."""
     path = sweep_dir / LOGS / f"{key}.log"
-    write_text_atomic(path, text)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
     return path
 
 

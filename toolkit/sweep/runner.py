@@ -44,7 +44,8 @@ class SweepSummary:
     failed: int = 0  # of the episodes run now
     failed_keys: list[str] = field(default_factory=list)
     wall_s: float = 0.0
-    bookkeeping_s: list[float] = field(default_factory=list)  # per finished episode: row, log, progress
+    bookkeeping_s: list[float] = field(default_factory=list)  # per finished episode: row, log, progress (wall)
+    bookkeeping_cpu_s: list[float] = field(default_factory=list)  # the same, this process's CPU time
     where: str = ""
     results: Path | None = None
 
@@ -101,7 +102,7 @@ def run_sweep(spec: SweepSpec, out: Path, executor: Executor, *, retry_failed: b
     t0 = time.perf_counter()
 
     def on_result(res: EpisodeResult) -> None:
-        b0 = time.perf_counter()
+        b0, c0 = time.perf_counter(), time.process_time()
         rows.write_log(out, res.key, res.log)
         rows.write_row(out, res.row)  # last: a row on disk means its log is there too
         err = res.row.get("error")
@@ -111,6 +112,7 @@ def run_sweep(spec: SweepSpec, out: Path, executor: Executor, *, retry_failed: b
             summary.failed_keys.append(res.key)
         progress.update(labels.get(res.key, res.key), err, float(res.row.get("wall_s") or 0.0))
         summary.bookkeeping_s.append(time.perf_counter() - b0)
+        summary.bookkeeping_cpu_s.append(time.process_time() - c0)
 
     try:
         executor.run(todo, spec.models, on_result)
