@@ -117,3 +117,26 @@ def test_local_pool_and_ray_cluster_give_identical_rows(tmp_path):
     assert set(json.loads(a["config_json"][0])) >= {"mode", "seed", "particles"}
     meta = json.loads((tmp_path / "ray" / "sweep.json").read_text())
     assert meta["runs"][-1]["where"].startswith("Ray local instance")
+
+
+@pytest.mark.slow
+def test_replay_episodes_run_the_open_loop_replay_of_a_dataset(tmp_path, capsys):
+    from toolkit.ingest.core import IngestOptions, ingest
+    from toolkit.sim.record import record_run
+    from toolkit.sim.world import load_world
+
+    record_run(load_world("indoor-controlled"), tmp_path / "short.bag", seed=1, max_frames=45, quiet=True)
+    ingest([tmp_path / "short.bag"], tmp_path / "ds", IngestOptions(force=True, quiet=True))
+    spec = write_spec(tmp_path, "replay:\n  datasets: [ds, missing-ds]\n  perception_hz: 3\n"
+                                "  instructions: ['t=0.5:retrieve the ball inside the box']\nmodes: [ap]\n")
+    eps = load_spec(spec).episodes
+    assert [e.family for e in eps] == ["dataset", "dataset"] and eps[1].content_hash.startswith("missing-")
+    out = tmp_path / "sw"
+    assert main(["sweep", "run", str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 1
+    df = pd.read_parquet(out / rows.RESULTS).set_index("source")
+    ok, bad = df.loc[str(tmp_path / "ds")], df.loc[str(tmp_path / "missing-ds")]
+    assert pd.isna(ok["error"]), ok["error"]
+    assert ok["kind"] == "replay" and ok["cycles"] >= 3 and ok["world"] == "indoor-controlled"
+    assert json.loads(ok["detectors_json"]) == [["ball", "box"]]
+    assert json.loads(ok["counts_json"])["perception_hz"] == 3.0
+    assert bad["error_type"] == "DatasetError"
