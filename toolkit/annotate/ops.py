@@ -14,8 +14,8 @@ from ..atomic import write_json_atomic
 from ..classes import BEHAVIOR_TYPES, CLASS_NAMES, RELATIONS
 from ..nlu.corpus import SCHEMA
 from .check import validate_doc
-from .queue import get_item, mark_submitted, now
-from .store import ANNOTATED_KIND, AnnotateError, Conflict, Forbidden, Index, Invalid, NotFound, Workspace, check_id, read_doc, version_of
+from .queue import get_item, now
+from .store import ANNOTATED_KIND, AnnotateError, Conflict, Forbidden, Index, Invalid, NotFound, Workspace, check_id, read_doc, status_of, version_of
 from .users import User
 
 STATUSES = ("submitted", "approved", "rejected")
@@ -98,8 +98,6 @@ def save_example(ws: Workspace, user: User, eid: str, body: dict, version: int, 
         if item and item.get("double") and not second and doc["origin"]["annotator"] == user.name:
             mine = copy.deepcopy(doc)
             write_json_atomic(ws.double_path(eid, user.name), mine)
-        if item:
-            mark_submitted(ws, eid, user.name)
     doc["warnings"] = warnings
     return doc
 
@@ -142,32 +140,12 @@ def versions(ws: Workspace, eid: str) -> dict:
 
 # ---- search and statistics -----------------------------------------------------------------------
 
-def status_of(doc: dict) -> str:
-    o = doc.get("origin") or {}
-    return "base" if o.get("kind") != ANNOTATED_KIND else str(o.get("status", "submitted"))
-
-
-def summary(doc: dict, e) -> dict:
-    root = e.groundings.get("0", {})
-    beh = sorted(s for s in root.get("behavior", ()) if s[0] in BEHAVIOR_TYPES)
-    o = doc.get("origin") or {}
-    return {
-        "id": e.id, "text": e.text, "status": status_of(doc), "kind": o.get("kind", "base"),
-        "annotator": o.get("annotator"), "version": version_of(doc), "world": e.context.world,
-        "classes": sorted(s[0] for s in root.get("perception", ())),
-        "relations": sorted({s[0] for s in root.get("annotation", ()) if s[0] in RELATIONS}),
-        "behavior": f"{beh[0][0]}({beh[0][1]})" if beh else None,
-        "double": bool(o.get("double")), "review": o.get("review"),
-    }
-
-
 def search(index: Index, *, text: str = "", cls: str = "", relation: str = "", behavior: str = "", status: str = "",
            annotator: str = "", limit: int = 500) -> dict:
     rows = []
     q = text.lower().strip()
     total = 0
-    for doc, e in index.docs():
-        s = summary(doc, e)
+    for _doc, _e, s in index.rows():
         if q and q not in s["text"].lower() and q != s["id"].lower():
             continue
         if cls and cls not in s["classes"]:
@@ -186,27 +164,29 @@ def search(index: Index, *, text: str = "", cls: str = "", relation: str = "", b
     return {"total": total, "examples": rows}
 
 
-def statistics(index: Index) -> dict:
+def _statistics(rows) -> dict:
     cls, rel, verbs, beh, status, who = Counter(), Counter(), Counter(), Counter(), Counter(), Counter()
-    n = 0
-    for doc, e in index.docs():
-        n += 1
-        s = summary(doc, e)
+    for _doc, _e, s in rows:
         cls.update(s["classes"])
         rel.update(s["relations"])
         if s["behavior"]:
             beh[s["behavior"].split("(")[0]] += 1
-        verbs.update(w.text for _p, ph in e.tree.walk() if ph.label == "VP" for w in ph.words[:1])
+        verbs.update(s["verbs"])
         status[s["status"]] += 1
         if s["annotator"]:
             who[s["annotator"]] += 1
     return {
-        "examples": n, "status": dict(status), "annotators": dict(who),
+        "examples": len(rows), "status": dict(status), "annotators": dict(who),
         "classes": {c: cls.get(c, 0) for c in CLASS_NAMES}, "relations": {r: rel.get(r, 0) for r in RELATIONS},
         "behaviors": {b: beh.get(b, 0) for b in BEHAVIOR_TYPES}, "verbs": dict(verbs.most_common()),
         "coverage": {"classes": f"{sum(1 for c in CLASS_NAMES if cls.get(c))}/{len(CLASS_NAMES)}",
                      "relations": f"{sum(1 for r in RELATIONS if rel.get(r))}/{len(RELATIONS)}", "verbs": len(verbs)},
     }
+
+
+def statistics(index: Index) -> dict:
+    """Coverage of classes, relations, verbs and behaviors, and counts by status and annotator."""
+    return index.memo("statistics", _statistics)
 
 
 def training_docs(index: Index, *, include_submitted: bool = False) -> list[dict]:

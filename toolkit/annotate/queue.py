@@ -94,7 +94,7 @@ def add_items(ws: Workspace, items: list[tuple[str, dict | None, str]], *, defau
             q["next"] += 1
             taken.add(eid)
             item = {"id": eid, "text": text, "context": ctx, "source": src, "added": now(), "uncertainty": round(float(sc), 4),
-                    "double": is_double(eid, double_share), "submitted_by": [], "status": "open"}
+                    "double": is_double(eid, double_share)}
             q["items"].append(item)
             new.append(item)
         ws.write_state(QUEUE, q)
@@ -110,30 +110,33 @@ def get_item(ws: Workspace, eid: str) -> dict | None:
     return next((i for i in load_queue(ws) if i["id"] == eid), None)
 
 
+def annotators_of(ws: Workspace, item: dict) -> list[str] | None:
+    """Who submitted a doubly assigned item (their own files); for a single item None until it is saved."""
+    if item["double"]:
+        d = ws.double / item["id"]
+        return sorted(p.stem for p in d.glob("*.json")) if d.is_dir() else []
+    return ["?"] if ws.example_path(item["id"]).is_file() else None
+
+
 def open_items(ws: Workspace, user: str | None = None, *, limit: int = 200) -> list[dict]:
-    """Items still needing an annotation from ``user``, most uncertain first."""
-    items = [i for i in load_queue(ws) if i["status"] == "open" and (user is None or user not in i["submitted_by"])]
-    items.sort(key=lambda i: (i["uncertainty"], i["id"]))
-    return items[:limit]
-
-
-def mark_submitted(ws: Workspace, eid: str, user: str) -> dict | None:
-    """Record a submission (called under the workspace lock by the save operation)."""
-    q = ws.read_state(QUEUE, {"next": 1, "items": []})
-    for i in q["items"]:
-        if i["id"] == eid:
-            if user not in i["submitted_by"]:
-                i["submitted_by"].append(user)
-            if len(i["submitted_by"]) >= (2 if i["double"] else 1):
-                i["status"] = "done"
-            ws.write_state(QUEUE, q)
-            return i
-    return None
+    """Items still needing an annotation (from ``user``), most uncertain first. Whether an item is done
+    is read from the example files themselves, so the queue file is written only when items are added."""
+    out = []
+    for i in load_queue(ws):
+        who = annotators_of(ws, i)
+        if i["double"]:
+            if len(who) >= 2 or (user is not None and user in who):
+                continue
+        elif who is not None:
+            continue
+        out.append(i)
+    out.sort(key=lambda i: (i["uncertainty"], i["id"]))
+    return out[:limit]
 
 
 def rescore(ws: Workspace, scorer: Callable[[str, dict | None], float]) -> int:
     """Recompute every open item's uncertainty (after a retraining)."""
-    items = [i for i in load_queue(ws) if i["status"] == "open"]
+    items = open_items(ws, limit=10**9)
     scores = {i["id"]: round(float(scorer(i["text"], i["context"])), 4) for i in items}
     with ws.lock():
         q = ws.read_state(QUEUE, {"next": 1, "items": []})

@@ -21,6 +21,7 @@ import json
 import os
 import re
 import threading
+import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -162,20 +163,59 @@ def version_of(doc: dict | None) -> int:
     return int(origin.get("version", 1))
 
 
+def status_of(doc: dict) -> str:
+    """base (built from corpus/source), or the review state of an annotated example."""
+    o = doc.get("origin") or {}
+    return "base" if o.get("kind") != ANNOTATED_KIND else str(o.get("status", "submitted"))
+
+
+def summary(doc: dict, e: Entry) -> dict:
+    """One row of the corpus list: what search and statistics filter and count."""
+    from ..classes import BEHAVIOR_TYPES, RELATIONS
+
+    root = e.groundings.get("0", {})
+    beh = sorted(s for s in root.get("behavior", ()) if s[0] in BEHAVIOR_TYPES)
+    o = doc.get("origin") or {}
+    return {
+        "id": e.id, "text": e.text, "status": status_of(doc), "kind": o.get("kind", "base"),
+        "annotator": o.get("annotator"), "version": version_of(doc), "world": e.context.world,
+        "classes": sorted(s[0] for s in root.get("perception", ())),
+        "relations": sorted({s[0] for s in root.get("annotation", ()) if s[0] in RELATIONS}),
+        "behavior": f"{beh[0][0]}({beh[0][1]})" if beh else None,
+        "verbs": [w.text for _p, ph in e.tree.walk() if ph.label == "VP" for w in ph.words[:1]],
+        "double": bool(o.get("double")), "review": o.get("review"),
+    }
+
+
 class Index:
     """Every example of the workspace (base and annotated) in memory for listing, search and statistics.
 
-    Refreshed by comparing file modification times, so files written by another process (the CLI, a
-    second server) show up on the next request; a scan of 2,000 unchanged files is a few milliseconds.
+    Refreshed from file modification times, so files written by another process (the CLI, a second
+    server) show up: when neither folder changed it rescans at most once a second (2,000 stats are a few
+    milliseconds). ``generation`` counts changes so derived figures are computed once per change.
     """
+
+    RESCAN_S = 1.0
 
     def __init__(self, ws: Workspace) -> None:
         self.ws = ws
-        self._files: dict[Path, tuple[int, dict, Entry | None]] = {}
+        self._files: dict[Path, tuple[int, dict, Entry, dict]] = {}
         self._lock = threading.Lock()  # requests run on a thread pool
+        self._sig: tuple | None = None
+        self._scanned = 0.0
+        self._sorted: list[tuple[dict, Entry, dict]] | None = None
+        self.generation = 0
+        self._memo: dict[str, tuple[int, object]] = {}
+
+    def _signature(self) -> tuple:
+        return tuple(d.stat().st_mtime_ns if d.is_dir() else 0 for d in (self.ws.base, self.ws.annotated))
 
     def refresh(self) -> None:
+        sig = self._signature()
+        if sig == self._sig and time.monotonic() - self._scanned < self.RESCAN_S:
+            return
         seen = set()
+        changed = False
         for d in (self.ws.base, self.ws.annotated):
             if not d.is_dir():
                 continue
@@ -193,13 +233,36 @@ class Index:
                         doc = json.loads(p.read_text(encoding="utf-8"))
                         entry = entry_from_json(doc, str(p))
                     except (OSError, json.JSONDecodeError, AptkError):
-                        continue  # a broken file is reported by `aptk corpus validate`, not listed
-                    self._files[p] = (m, doc, entry)
+                        self._files.pop(p, None)  # a broken file is reported by `aptk corpus validate`, not listed
+                        continue
+                    self._files[p] = (m, doc, entry, summary(doc, entry))
+                    changed = True
         for p in list(self._files):
             if p not in seen:
                 del self._files[p]
+                changed = True
+        self._sig, self._scanned = sig, time.monotonic()
+        if changed or self._sorted is None:
+            self._sorted = sorted(((d, e, s) for _m, d, e, s in self._files.values()), key=lambda x: x[1].id)
+            self.generation += 1
 
-    def docs(self) -> list[tuple[dict, Entry]]:
+    def rows(self) -> list[tuple[dict, Entry, dict]]:
         with self._lock:
             self.refresh()
-            return sorted(((d, e) for _m, d, e in self._files.values() if e is not None), key=lambda de: de[1].id)
+            return list(self._sorted or [])
+
+    def docs(self) -> list[tuple[dict, Entry]]:
+        return [(d, e) for d, e, _s in self.rows()]
+
+    def memo(self, key: str, fn):
+        """``fn()`` computed once per index generation."""
+        rows = self.rows()
+        with self._lock:
+            hit = self._memo.get(key)
+            if hit is not None and hit[0] == self.generation:
+                return hit[1]
+            gen = self.generation
+        val = fn(rows)
+        with self._lock:
+            self._memo[key] = (gen, val)
+        return val
