@@ -57,7 +57,8 @@ def satisfied(p: Particle, ann: Annotation) -> bool:
 def satisfied_by_seen(layer, ann: Annotation) -> bool:
     cache = getattr(layer, "_sat_cache", None)
     if cache is None or cache[0] != layer.version:
-        layer._sat_cache = cache = (layer.version, {})
+        fresh: dict[str, bool] = {}
+        layer._sat_cache = cache = (layer.version, fresh)
     key = str(ann)
     if key not in cache[1]:
         cache[1][key] = _satisfied_by_seen(layer, ann)
@@ -141,11 +142,12 @@ def _sample(p: Particle, ann: Annotation, grid: ExploredGrid, cfg: MapConfig, rn
             j = choice[1]
             pm, pe, pc = lay.mean[j], lay.sizes()[j], lay.cov[j]
         else:
-            ref = p.find(choice[1])
-            pm, pe, pc = ref.mean, np.asarray(ref.size), ref.cov
+            found = p.find(choice[1])
+            assert found is not None  # candidates are this particle's own hypotheses
+            pm, pe, pc = found.mean, np.asarray(found.size), found.cov
     offset = np.zeros(3)
     if not slot_rel:
-        ang = {"left_of": math.pi / 2, "right_of": -math.pi / 2, "in_front_of": math.pi, "behind": 0.0}.get(rel)
+        ang = {"left_of": math.pi / 2, "right_of": -math.pi / 2, "in_front_of": math.pi, "behind": 0.0}.get(rel or "")
         ang = robot_yaw + ang if ang is not None else rng.uniform(-math.pi, math.pi)
         offset[:2] = SIDE_OFFSET * np.array([math.cos(ang), math.sin(ang)])
     size = BY_NAME[ann.subject].size

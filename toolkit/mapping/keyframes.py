@@ -10,6 +10,7 @@ the store always spans the whole run evenly in at most ``capacity`` entries.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from typing import Any, Callable, Iterator
 
 import cv2
@@ -27,7 +28,14 @@ def _png(a: np.ndarray) -> bytes:
 
 
 def _unpng(b: bytes) -> np.ndarray:
-    return cv2.imdecode(np.frombuffer(b, np.uint8), cv2.IMREAD_UNCHANGED)
+    a = cv2.imdecode(np.frombuffer(b, np.uint8), cv2.IMREAD_UNCHANGED)
+    if a is None:
+        raise ValueError("png decoding failed")
+    return a
+
+
+def _unpng_depth(b: bytes) -> np.ndarray:
+    return _unpng(b).astype(np.float32) / 1000.0
 
 
 @dataclass
@@ -45,8 +53,8 @@ class Keyframe:
 
     def frame(self) -> Frame:
         rgb, depth = self.rgb, self.depth
-        rgb_src = rgb if callable(rgb) else (lambda b=rgb: _unpng(b))
-        depth_src = depth if callable(depth) else (lambda b=depth: _unpng(b).astype(np.float32) / 1000.0)
+        rgb_src = rgb if callable(rgb) else partial(_unpng, rgb)
+        depth_src = depth if callable(depth) else partial(_unpng_depth, depth)
         return Frame(self.stamp_ns, self.intrinsics, self.camera_pose, self.base_pose, rgb_src, depth_src,
                      ground_truth=self.ground_truth, index=self.index)
 
@@ -85,7 +93,9 @@ class KeyframeStore:
             self.stride *= 2
             if n % self.stride:
                 return False
+        rgb: Callable[[], np.ndarray] | bytes
         rgb = frame.rgb_source if callable(frame.rgb_source) else _png(np.ascontiguousarray(frame.rgb))
+        depth: Callable[[], np.ndarray] | bytes
         if callable(frame.depth_source):
             depth = frame.depth_source
         else:

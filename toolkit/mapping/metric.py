@@ -227,7 +227,7 @@ class MetricLayer:
             else:
                 j = self._new_landmark(fo, k, pose, c, s, values, graph, e)
             b, r, cov_br = bearing_range(zb, rb[:2, :2])
-            noise = gtsam.noiseModel.Gaussian.Covariance(cov_br)
+            noise: gtsam.noiseModel.Base = gtsam.noiseModel.Gaussian.Covariance(cov_br)
             if self.cfg.huber_k > 0:  # lifted centroids have outliers (partial views): a robust kernel
                 noise = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(self.cfg.huber_k), noise)
             graph.add(gtsam.BearingRangeFactor2D(X(i), L(j), gtsam.Rot2(b), r, noise))

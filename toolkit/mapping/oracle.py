@@ -37,6 +37,10 @@ class TruthDetector:
     cost_s: float = 0.0
 
 
+def as_box(b: Sequence[float]) -> tuple[float, float, float, float]:
+    return (float(b[0]), float(b[1]), float(b[2]), float(b[3]))
+
+
 def image_key(rgb: np.ndarray) -> str:
     return hashlib.sha1(np.ascontiguousarray(rgb).tobytes()).hexdigest()
 
@@ -72,7 +76,7 @@ class TruthBank:
         if not gt:
             return []
         want = {c for n in names for c in self.by_name[n].classes}
-        return [Detection(v["class"], tuple(float(b) for b in v["box"]), self.score, v["class"])  # type: ignore[arg-type]
+        return [Detection(v["class"], as_box(v["box"]), self.score, v["class"])
                 for v in gt.get("visible", ()) if v["class"] in want and v.get("pixels", 0) >= self.min_pixels]
 
     def size_evidence(self, det: Detection, log_ratio: float) -> float:
@@ -119,12 +123,12 @@ def oracle_detections(world, boxes: dict, pixels: dict, classes: Iterable[str], 
                       score: float = SCORE) -> list[Detection]:
     """Detections of a renderer result's visible objects of ``classes`` (map tests without a Frame)."""
     classes = set(classes)
-    out = []
+    out: list[Detection] = []
     for oid, box in boxes.items():
         o = world.by_id.get(oid)
         if o is None or o.class_name not in classes or pixels.get(oid, 0) < min_pixels:
             continue
-        out.append(Detection(o.class_name, tuple(float(v) for v in box), score, f"oracle_{o.class_name}"))
+        out.append(Detection(o.class_name, as_box(box), score, f"oracle_{o.class_name}"))
     return out
 
 
@@ -151,7 +155,7 @@ def turn_to(pose, target_xy, turn_rad: float = 0.6):
     """Poses turning in place from ``pose`` until facing ``target_xy``."""
     x, y, yaw = pose
     want = math.atan2(target_xy[1] - y, target_xy[0] - x)
-    out = []
+    out: list[tuple[float, float, float]] = []
     while True:
         d = (want - yaw + math.pi) % (2 * math.pi) - math.pi
         if abs(d) < 1e-6:
@@ -169,8 +173,10 @@ def oracle_observations(world, frame, result, classes: Iterable[str], rng, *, mi
     """
     cam = np.asarray(frame.camera_pose.translation, dtype=float)
     out = []
-    for det in oracle_detections(world, result.boxes, result.visible_pixels, classes, min_pixels=min_pixels, score=score):
-        oid = next(i for i, b in result.boxes.items() if tuple(float(v) for v in b) == det.box and world.by_id[i].class_name == det.class_name)
+    for det in oracle_detections(world, result.boxes, result.visible_pixels, classes, min_pixels=min_pixels,
+                                 score=score):
+        oid = next(i for i, b in result.boxes.items()
+                   if as_box(b) == det.box and world.by_id[i].class_name == det.class_name)
         o = world.by_id[oid]
         p = np.asarray(o.position, dtype=float)
         rng_m = float(np.linalg.norm(p - cam))
@@ -201,7 +207,7 @@ def oracle_observations_gt(world, frame, classes: Iterable[str], rng, *, min_pix
         p = to_believed.apply(np.asarray(o.position, dtype=float))
         rng_m = float(np.linalg.norm(p - cam))
         s = sigma[0] + sigma[1] * rng_m
-        det = Detection(o.class_name, tuple(float(b) for b in v["box"]), score, f"oracle_{o.class_name}")
+        det = Detection(o.class_name, as_box(v["box"]), score, f"oracle_{o.class_name}")
         out.append(Observation3D(o.class_name, score, p + rng.normal(0.0, s, 3), np.asarray(o.size, dtype=float),
                                  np.eye(3) * s * s, frame.stamp_ns, rng_m, cam, det, int(v.get("pixels", 0))))
     return out
@@ -219,18 +225,19 @@ class TruthLifter:
         gt = frame.ground_truth or {}
         if not detections or "camera_pose" not in gt:
             return []
-        by_box = {(v["class"], tuple(float(b) for b in v["box"])): v for v in gt.get("visible", ())}
+        by_box = {(v["class"], as_box(v["box"])): v for v in gt.get("visible", ())}
         to_believed = frame.camera_pose @ Transform.from_pose7(gt["camera_pose"]).inverse()
         cam = np.asarray(frame.camera_pose.translation, dtype=float)
         out = []
         for det in detections:
-            v = by_box.get((det.class_name, tuple(float(b) for b in det.box)))
+            v = by_box.get((det.class_name, as_box(det.box)))
             o = self.world.by_id.get(v["id"]) if v is not None else None
-            if o is None:
+            if v is None or o is None:
                 continue
             p = to_believed.apply(np.asarray(o.position, dtype=float))
             rng_m = float(np.linalg.norm(p - cam))
             s = self.sigma[0] + self.sigma[1] * rng_m
-            out.append(Observation3D(o.class_name, det.score, p + self.rng.normal(0.0, s, 3), np.asarray(o.size, dtype=float),
-                                     np.eye(3) * s * s, frame.stamp_ns, rng_m, cam, det, int(v.get("pixels", 0))))
+            out.append(Observation3D(o.class_name, det.score, p + self.rng.normal(0.0, s, 3),
+                                     np.asarray(o.size, dtype=float), np.eye(3) * s * s, frame.stamp_ns, rng_m, cam, det,
+                                     int(v.get("pixels", 0))))
         return out

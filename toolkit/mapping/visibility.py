@@ -22,7 +22,7 @@ class View:
         k = frame.intrinsics
         self.fx, self.fy, self.cx, self.cy, self.w, self.h = k.fx, k.fy, k.cx, k.cy, k.width, k.height
         depth = frame.depth
-        self.depth = None if depth is None else np.asarray(depth, dtype=np.float32)
+        self.depth: np.ndarray | None = None if depth is None else np.asarray(depth, dtype=np.float32)
         if self.depth is not None and self.depth.shape[:2] != (self.h, self.w):
             self.depth = None  # depth not aligned to these intrinsics: no occlusion reasoning
         self.cfg = cfg

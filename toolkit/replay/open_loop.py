@@ -27,7 +27,8 @@ def parse_instruction(spec: str) -> tuple[float, str]:
     """``"t=2.5:retrieve the ball"`` -> (2.5, "retrieve the ball"); seconds from the dataset's first frame."""
     m = _INSTR.match(spec)
     if not m:
-        raise ConfigError(f"--instruction {spec!r}: expected \"t=SECONDS:TEXT\", e.g. \"t=2.0:retrieve the ball inside the box\"")
+        raise ConfigError(f"--instruction {spec!r}: expected \"t=SECONDS:TEXT\", "
+                          "e.g. \"t=2.0:retrieve the ball inside the box\"")
     return float(m.group(1)), m.group(2).strip()
 
 
@@ -60,15 +61,14 @@ def replay(ds, config: RunConfig, *, instructions: list[tuple[float, str]] | Non
     else:
         pipe = pipeline_factory(config, bounds)
     metrics = RunMetrics(config.mode)
-    pending: list[tuple[int | None, float | None, str]]
-    if instructions is not None:
-        pending = [(None, t, text) for t, text in sorted(instructions)]
-    else:
-        pending = [(int(s), None, text) for s, text in ds.instructions()]
-    if not pending:
+    # (stamp_ns, text) from the dataset, or (seconds after the first frame, text) from the caller
+    stamped = [(int(s), text) for s, text in ds.instructions()] if instructions is None else []
+    offsets = sorted(instructions) if instructions is not None else []
+    if not stamped and not offsets:
         raise ConfigError("no instructions: the dataset holds none; pass --instruction \"t=SECONDS:TEXT\"")
+    pending: list[tuple[int, str]] = []
     period_ns = int(1e9 / perception_hz) if perception_hz > 0 else 0
-    first_ns = None
+    first_ns = 0
     last_taken = None
     wall0 = time.perf_counter()
     last_ns = None
@@ -80,12 +80,12 @@ def replay(ds, config: RunConfig, *, instructions: list[tuple[float, str]] | Non
                 break
             advance(1)
             stamp = int(frame.stamp_ns)
-            if first_ns is None:
+            if i == 0:
                 first_ns = stamp
-                pending = [(s if s is not None else first_ns + int(t * 1e9), t, text) for s, t, text in pending]
+                pending = stamped + [(first_ns + int(t * 1e9), text) for t, text in offsets]
             last_ns = stamp
             while pending and pending[0][0] <= stamp:
-                s, _, text = pending.pop(0)
+                s, text = pending.pop(0)
                 metrics.tasks.append(TaskRecord(text, start_s=(s - first_ns) / 1e9))
                 ires = pipe.instruct(text, s)
                 metrics.reanalysis_s += ires.reanalysis_s
@@ -112,12 +112,12 @@ def replay(ds, config: RunConfig, *, instructions: list[tuple[float, str]] | Non
                 b = res.behavior
                 key = (b.type, b.target) if b else None
                 if b is not None and key != last_logged:
-                    logger.log_text(t_s, f"behavior: {b.type}({b.target_class} {b.target}{'?' if b.target_is_predicted else ''}) "
-                                    f"p={b.probability:.2f}")
+                    guess = "?" if b.target_is_predicted else ""
+                    logger.log_text(t_s, f"behavior: {b.type}({b.target_class} {b.target}{guess}) p={b.probability:.2f}")
                 last_logged = key
     wall = time.perf_counter() - wall0
     pipe.close()
-    log_s = (last_ns - first_ns) / 1e9 if first_ns is not None and last_ns is not None else 0.0
+    log_s = (last_ns - first_ns) / 1e9 if last_ns is not None else 0.0
     counts = {"frames_processed": metrics.frames, "dropped_frames": metrics.dropped_frames, "log_s": log_s,
               "wall_s": wall, "speedup": (log_s / wall) if wall > 0 else None, "perception_hz": perception_hz,
               "realtime": realtime, "behavior_worlds": metrics.behavior_worlds}
