@@ -24,8 +24,8 @@ class MapConfig:
     obs_sigma_floor: float = 0.05  # metres added (in quadrature) to every observation's covariance
     obs_sigma_size_fraction: float = 0.5  # ... and this fraction of its footprint: partial views bias centroids
     duplicate_fraction: float = 0.5  # same-class observations closer than this x footprint in one frame are one
-    dirichlet_prior: float = 0.02
-    class_gate: float = 0.05  # a detection of class c may join an object only if P(c | its Dirichlet) >= this  # pseudo-count of every class in a new object's Dirichlet
+    dirichlet_prior: float = 0.02  # pseudo-count of every class in a new object's Dirichlet
+    class_gate: float = 0.05  # a detection of class c may join an object only if P(c | its Dirichlet) >= this
     # negative evidence
     p_detect: float = 0.85  # probability a visible object of a mapped class is detected
     min_pixels: float = 8.0  # an object smaller than this on the image is not expected to be seen
@@ -33,19 +33,16 @@ class MapConfig:
     image_margin: int = 4  # pixels: the projected centre must be this far inside the image
     occlusion_tolerance: float = 0.12  # metres the depth may fall short of the object's front
     # ... for points in a container's slot: its walls stand right in front of them, so a wall a few
-    # centimetres nearer than the point already hides it (with 0.12 the floor behind the front wall
-    # counted as seen from 3 m, where a ball in the box shows no pixel)
+    # centimetres nearer than the point already hides it (the floor behind the front wall is not seen)
     slot_occlusion_tolerance: float = 0.03
     refute_threshold: float = 0.05  # drop a hypothesis once the chance it escaped detection is below this
     # existence of seen objects: log-odds from calibrated detections (+) and visible misses (-)
     exist_threshold: float = 0.5  # a landmark is a seen object of the worlds while P(real) is at least this
     exist_floor: float = 0.1  # ... a hypothesis (to look at) between this and exist_threshold; refuted below
     # P(a detection of class c in a frame that sees a spot with no c there): false positives repeat at the
-    # same spot (the ball detector fired on one crackers box in about a fifth of the views, and on a can
-    # inside a box in most views of it), so a detection is worth log(p_detect / false_detection_rate)
-    # beside its score's evidence, a miss log((1 - p_detect v) / (1 - false_detection_rate v)). At 0.3 a
-    # confuser firing frame after frame became "real" from repetition alone; 0.6 leaves that to the
-    # calibrated score and width (generated worlds, AP: 15/20 -> 17/20 both tasks, bench.pipeline_generated)
+    # same spot, so a detection is worth log(p_detect / false_detection_rate) beside its score's evidence,
+    # a miss log((1 - p_detect v) / (1 - false_detection_rate v)); a high rate leaves belief to the
+    # calibrated score and width rather than to repetition (docs/mapping.md, "Existence of seen objects")
     false_detection_rate: float = 0.6
     exist_clamp: float = 6.0  # |log-odds| bound, so a refuted landmark can come back after a few good views
     # hypotheses from language

@@ -83,9 +83,6 @@ def support_plane(pts: np.ndarray, threshold: float, iterations: int = RANSAC_IT
     return float(n_k[0]), float(n_k[1]), float(n_k[2]), d_k, inl
 
 
-ROUND = frozenset({"ball", "apple", "bucket", "barrel", "cone", "plant", "bowl", "can", "mug", "bottle"})
-
-
 @dataclass(frozen=True)
 class LiftParams:
     inset: float = 0.1  # fraction of the box width / height trimmed on each side
