@@ -159,7 +159,10 @@ def test_keyboard_only_annotation(ws, tokens, grounder, browser):
         page.wait_for_selector("#queue-list .item")
         page.keyboard.press("?")
         assert page.locator("#help").is_visible() and "submit and next" in page.inner_text("#keys-table")
+        page.keyboard.press("Tab")  # from the first key field (next item) to the second (submit) ...
+        page.keyboard.press("w")  # ... and make "w" submit
         page.keyboard.press("Escape")
+        assert not page.locator("#help").is_visible()
         first = page.inner_text("#queue-list .item >> nth=0 >> code")
         page.keyboard.press("n")
         expect(page.locator("#ed-id")).to_have_text(first)
@@ -170,7 +173,11 @@ def test_keyboard_only_annotation(ws, tokens, grounder, browser):
         assert page.inner_text("#ed-btarget") == target
         page.keyboard.press("j")
         assert page.get_attribute("#phrases li.sel", "data-path") != "0"
-        page.keyboard.press("s")
+        assert page.inner_text("#btn-submit") == "Submit & next (w)"  # the shortcut is shown where it acts
+        page.keyboard.press("s")  # no longer bound
+        time.sleep(0.3)
+        assert stored(ws, first) is None
+        page.keyboard.press("w")
         assert wait_for(lambda: stored(ws, first) is not None)
         assert stored(ws, first)["origin"]["annotator"] == "ana"
         other = next(i["id"] for i in items if i["id"] != first)

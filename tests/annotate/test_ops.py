@@ -160,3 +160,26 @@ def test_cli_user_queue_agreement_export(ws, tmp_path, capsys):
     assert main(["annotate", "serve", "--corpus", str(tmp_path / "nowhere")]) == 2
     assert "no corpus folder" in capsys.readouterr().err
 
+
+
+@pytest.mark.slow
+def test_queue_from_an_ingested_dataset(ws, grounder, tmp_path):
+    """The committed sample log, ingested: its /instruction becomes an item, its /sim/world the context."""
+    import subprocess
+    import sys
+
+    from annotate_helpers import REPO
+    from toolkit.annotate.propose import propose
+    from toolkit.annotate.queue import add_items, read_sources
+
+    ds = tmp_path / "ds"
+    subprocess.run([sys.executable, "-m", "toolkit.cli", "ingest", str(REPO / "logs" / "sample-indoor.bag"), "--out", str(ds)],
+                   check=True, cwd=str(REPO), stdout=subprocess.DEVNULL)
+    src = read_sources([ds])
+    assert [t for t, _c, _s in src] == ["retrieve the ball inside the box"]
+    ctx = src[0][1]
+    assert "objects" in ctx and {"ball", "box"} <= {o["type"] for o in ctx["objects"]}  # not a corpus world: inline
+    it = add_items(ws, src, double_share=0.0)[0]
+    p = propose(grounder, it["text"], it["context"])
+    assert p["behavior"] is not None and p["groundings"]["0"]["perception"] == ["ball", "box"]
+    assert {o["id"] for o in p["map"]["objects"]} == {o["id"] for o in ctx["objects"]}

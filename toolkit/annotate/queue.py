@@ -35,7 +35,10 @@ def context_from_spec(spec) -> dict:
     if spec.name in corpus_worlds():
         return {"world": spec.name}
     hyp = spec.to_hypothesis()
-    return {"objects": [{"id": o.id, "type": o.class_name, "position": [round(v, 4) for v in o.position]} for o in hyp.objects]}
+    # inline objects are what the corpus format holds for a world outside corpus/worlds (as h2sl imports);
+    # the corpus reader places them by position only, so containment is not carried over
+    return {"objects": [{"id": o.id, "type": o.class_name, "position": [round(v, 4) for v in o.position],
+                         "size": [round(v, 4) for v in o.size]} for o in hyp.objects]}
 
 
 def read_sources(paths: Iterable[str | Path]) -> list[tuple[str, dict | None, str]]:

@@ -73,6 +73,7 @@ async function signIn(token) {
   S.config = (await api("GET", "/api/config")).data;
   $("who").textContent = S.me.name + " (" + S.me.role + ")";
   $("login").hidden = true;
+  keyHints();
   fill($("add-world"), S.config.worlds);
   fill($("ed-world"), S.config.worlds);
   fill($("ed-btype"), S.config.behaviors);
@@ -184,9 +185,17 @@ async function reground(text, tree, context) {
   renderEditor();
 }
 
+function keyHints() {
+  // the shortcuts are shown on the buttons they stand for, and follow the user's own key choices
+  for (const [id, label, action] of [["btn-undo", "Undo", "undo"], ["btn-validate", "Validate", "validate"], ["btn-submit", "Submit & next", "submit"]])
+    $(id).textContent = label + " (" + S.keys[action] + ")";
+  $("help-btn").textContent = "Shortcuts (" + S.keys.help + ")";
+}
+
 function renderEditor() {
   const ed = S.ed;
   if (!ed) return;
+  keyHints();
   const doc = ed.doc, p = ed.proposal;
   $("ed-id").textContent = ed.id;
   $("ed-version").textContent = "version " + ed.version;
@@ -395,8 +404,8 @@ async function openReview(id) {
         h("h5", { text: user }), h("pre", { text: describe(d) }),
         canReview ? h("button", { type: "button", on: { click: () => useVersion(id, d) } }, "Use " + user + "'s version") : null)))) : null,
     h("div", { class: "row" }, comment,
-      h("button", { type: "button", id: "btn-approve", disabled: !canReview, on: { click: () => doReview("approve") } }, "Approve"),
-      h("button", { type: "button", id: "btn-reject", disabled: !canReview, on: { click: () => doReview("reject") } }, "Reject"),
+      h("button", { type: "button", id: "btn-approve", disabled: !canReview, on: { click: () => doReview("approve") } }, "Approve (" + S.keys.approve + ")"),
+      h("button", { type: "button", id: "btn-reject", disabled: !canReview, on: { click: () => doReview("reject") } }, "Reject (" + S.keys.reject + ")"),
       h("button", { type: "button", id: "btn-edit", on: { click: () => openExample(id, "example") } }, "Edit")),
     canReview ? null : h("p", { class: "muted", text: "approving needs the reviewer role" }));
 }
@@ -490,6 +499,7 @@ function openHelp() {
       ev.preventDefault();
       S.keys[a] = ev.key; inp.value = ev.key;
       localStorage.setItem("aptk.keys", JSON.stringify(S.keys));
+      keyHints();
     });
     return h("tr", {}, h("td", {}, inp), h("td", { text: KEY_HELP[a] }));
   });
@@ -523,7 +533,7 @@ document.addEventListener("DOMContentLoaded", () => {
   $("btn-retrain-stop").addEventListener("click", async () => { await api("POST", "/api/retrain/stop", {}); pollRetrain(); });
   $("help-btn").addEventListener("click", openHelp);
   $("help-close").addEventListener("click", () => $("help").close());
-  $("keys-reset").addEventListener("click", () => { S.keys = Object.assign({}, DEFAULT_KEYS); localStorage.removeItem("aptk.keys"); openHelp(); });
+  $("keys-reset").addEventListener("click", () => { S.keys = Object.assign({}, DEFAULT_KEYS); localStorage.removeItem("aptk.keys"); keyHints(); openHelp(); });
   document.addEventListener("keydown", onKey);
   if (S.token) signIn(S.token); else $("token").focus();
 });
