@@ -12,8 +12,10 @@ def register(subparsers) -> None:
     e = sub.add_parser(
         "eval",
         help="map a dataset and score it (objects, positions, relations, trajectory, target NLL)",
-        description="Run the semantic map over a dataset with adaptive (ap) or exhaustive (ep) perception and "
-        "score the highest-weight particle against the dataset's ground truth (/sim/world).",
+        description="Run the pipeline core over a dataset (the dataset's instructions, adaptive (ap) or "
+        "exhaustive (ep) perception, re-analysis of stored frames, the semantic map; no behaviors) and score "
+        "the highest-weight particle against the dataset's ground truth (/sim/world). Frames before the "
+        "first instruction are not mapped.",
     )
     e.add_argument("dataset", help="dataset directory (made by aptk ingest)")
     e.add_argument("--mode", choices=("ap", "ep"), default="ap", help="adaptive or exhaustive perception (default ap)")
@@ -55,12 +57,15 @@ def format_report(r: dict) -> str:
     o, rel, tr, tg, tm = r["objects"], r["relations"], r["trajectory"], r["target"], r["timing"]
     nll = tg["nll_per_frame"]
     lines = [
-        f"dataset {r['dataset']}  mode {r['mode']}  particles {r['particles']}  frames {r['frames']}  detections {r['detections']}",
+        f"dataset {r['dataset']}  mode {r['mode']}  particles {r['particles']}  frames {r['frames']} "
+        f"(+{r.get('skipped_frames', 0)} before the first instruction)  detections {r['detections']}",
         f"detectors {', '.join(r['detectors']) or '-'}  mapped {', '.join(r['mapped_classes']) or '-'}",
-        f"objects    precision {_f(o['precision'])}  recall {_f(o['recall'])}  recall(observed) {_f(o['recall_observed'])}"
+        f"objects    precision {_f(o['precision'])}  recall {_f(o['recall'])}  "
+        f"recall(observed) {_f(o['recall_observed'])}"
         f"  ({o['matched']} matched of {o['predicted']} mapped, {o['truth']} true, {o['hypothesized']} hypothesized)",
         f"positions  rmse {_f(r['position_rmse_m'])} m",
-        f"relations  precision {_f(rel['precision'])}  recall {_f(rel['recall'])}  ({rel['correct']} of {rel['predicted']} mapped, {rel['truth']} true)",
+        f"relations  precision {_f(rel['precision'])}  recall {_f(rel['recall'])}  "
+        f"({rel['correct']} of {rel['predicted']} mapped, {rel['truth']} true)",
         f"trajectory rmse {_f(tr['rmse_m'])} m  (poses the frames carry: {_f(tr['believed_rmse_m'])} m)",
     ]
     have = [i for i, v in enumerate(nll) if v is not None]

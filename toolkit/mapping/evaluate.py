@@ -27,7 +27,8 @@ NLL_FLOOR_SIGMA = 0.10  # metres added to every object's spread in the target NL
 VISIBLE_PIXELS = 50  # a true object counts as observed once this many pixels of it were visible
 
 
-def match_objects(pred: Sequence[tuple[str, np.ndarray]], truth: Sequence[tuple[str, np.ndarray]], gate: float = MATCH_GATE_M):
+def match_objects(pred: Sequence[tuple[str, np.ndarray]], truth: Sequence[tuple[str, np.ndarray]],
+                  gate: float = MATCH_GATE_M) -> list[tuple[int, int, float]]:
     """Hungarian matching on 3D distance with a class match and a distance gate: [(i, j, distance)]."""
     if not pred or not truth:
         return []
@@ -144,7 +145,8 @@ def summarize(smap: SemanticMap, st: EvalState, mapped_classes: set[str]) -> dic
     seen = [o for o in best.objects if not o.is_predicted]
     truth = [o for o in world.objects if o.class_name in mapped_classes]
     observed = [o for o in truth if st.visible.get(o.id, 0) >= VISIBLE_PIXELS]
-    matches = match_objects([(o.class_name, np.asarray(o.position)) for o in seen], [(o.class_name, np.asarray(o.position)) for o in truth])
+    matches = match_objects([(o.class_name, np.asarray(o.position)) for o in seen],
+                            [(o.class_name, np.asarray(o.position)) for o in truth])
     prec, rec = precision_recall(len(matches), len(seen), len(truth))
     obs_ids = {o.id for o in observed}
     rec_obs = (sum(1 for _, j, _ in matches if truth[j].id in obs_ids) / len(observed)) if observed else 1.0
@@ -154,7 +156,8 @@ def summarize(smap: SemanticMap, st: EvalState, mapped_classes: set[str]) -> dic
     true_rels = {(s, r, t) for s, r, t in world.relations() if s in truth_ids and t in truth_ids}
     pred_rels = {(to_truth.get(r.subject), r.relation, to_truth.get(r.reference)) for r in best.relations
                  if not r.subject.startswith("hyp") and not r.reference.startswith("hyp")}
-    n_pred_rels = sum(1 for r in best.relations if not r.subject.startswith("hyp") and not r.reference.startswith("hyp"))
+    n_pred_rels = sum(1 for r in best.relations
+                      if not r.subject.startswith("hyp") and not r.reference.startswith("hyp"))
     tp_rels = len({r for r in pred_rels if r in true_rels})
     rp, rr = precision_recall(tp_rels, n_pred_rels, len(true_rels))
 
@@ -172,7 +175,8 @@ def summarize(smap: SemanticMap, st: EvalState, mapped_classes: set[str]) -> dic
             "hypothesized": sum(1 for o in best.objects if o.is_predicted),
         },
         "position_rmse_m": rmse,
-        "relations": {"predicted": n_pred_rels, "truth": len(true_rels), "correct": tp_rels, "precision": rp, "recall": rr},
+        "relations": {"predicted": n_pred_rels, "truth": len(true_rels), "correct": tp_rels,
+                      "precision": rp, "recall": rr},
         "trajectory": {"rmse_m": rms(st.traj_err), "believed_rmse_m": rms(st.believed_err), "frames": len(st.traj_err)},
         "target": {"id": st.target_id, "segments": [{"from_frame": i, "id": t} for i, t in st.targets],
                    "nll_per_frame": [None if v is None else round(v, 4) for v in st.nll],

@@ -238,6 +238,6 @@ class TruthLifter:
             rng_m = float(np.linalg.norm(p - cam))
             s = self.sigma[0] + self.sigma[1] * rng_m
             out.append(Observation3D(o.class_name, det.score, p + self.rng.normal(0.0, s, 3),
-                                     np.asarray(o.size, dtype=float), np.eye(3) * s * s, frame.stamp_ns, rng_m, cam, det,
-                                     int(v.get("pixels", 0))))
+                                     np.asarray(o.size, dtype=float), np.eye(3) * s * s, frame.stamp_ns, rng_m, cam,
+                                     det, int(v.get("pixels", 0))))
         return out

@@ -113,7 +113,8 @@ def replay(ds, config: RunConfig, *, instructions: list[tuple[float, str]] | Non
                 key = (b.type, b.target) if b else None
                 if b is not None and key != last_logged:
                     guess = "?" if b.target_is_predicted else ""
-                    logger.log_text(t_s, f"behavior: {b.type}({b.target_class} {b.target}{guess}) p={b.probability:.2f}")
+                    logger.log_text(t_s, f"behavior: {b.type}({b.target_class} {b.target}{guess}) "
+                                         f"p={b.probability:.2f}")
                 last_logged = key
     wall = time.perf_counter() - wall0
     pipe.close()

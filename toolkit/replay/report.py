@@ -12,7 +12,8 @@ def task_lines(entry: Mapping[str, Any]) -> list[str]:
         status = "-" if t.get("success") is None else ("ok" if t["success"] else "FAILED")
         tm = f"{t['time_s']:.1f} s" if t.get("time_s") is not None else "n/a"
         err = f", target error {t['error_m']:.2f} m" if t.get("error_m") is not None else ""
-        out.append(f"  {entry['mode'].upper()} task {i + 1} {t['text']!r}: {status}, {tm}, {t.get('cycles', 0)} cycles{err}")
+        cycles = t.get("cycles", 0)
+        out.append(f"  {entry['mode'].upper()} task {i + 1} {t['text']!r}: {status}, {tm}, {cycles} cycles{err}")
     return out
 
 

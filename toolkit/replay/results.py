@@ -66,8 +66,9 @@ def write_results(path: str | Path, runs: list[dict[str, Any]], *, command: str 
     doc = results_document(runs, command=command)
     rows = []
     for r in runs:
-        row = {"mode": r["mode"], "source": r.get("source", {}).get("kind", ""), "world": r.get("source", {}).get("world") or "",
-               "dataset": r.get("source", {}).get("dataset") or ""}
+        src = r.get("source", {})
+        row = {"mode": r["mode"], "source": src.get("kind", ""), "world": src.get("world") or "",
+               "dataset": src.get("dataset") or ""}
         for k in TABLE1_KEYS:
             v = r["table1"].get(k)
             row[k] = None if v is None else (bool(v) if k.endswith("_success") else float(v))
@@ -76,9 +77,11 @@ def write_results(path: str | Path, runs: list[dict[str, Any]], *, command: str 
         row["stages_json"] = json.dumps(r.get("stages", {}), sort_keys=True)
         row["command"] = doc["command"]
         rows.append(row)
-    schema = pa.schema([("mode", pa.string()), ("source", pa.string()), ("world", pa.string()), ("dataset", pa.string())]
+    text = ("mode", "source", "world", "dataset")
+    tail = ("config_json", "tasks_json", "stages_json", "command")
+    schema = pa.schema([(k, pa.string()) for k in text]
                        + [(k, pa.bool_() if k.endswith("_success") else pa.float64()) for k in TABLE1_KEYS]
-                       + [("config_json", pa.string()), ("tasks_json", pa.string()), ("stages_json", pa.string()), ("command", pa.string())])
+                       + [(k, pa.string()) for k in tail])
     table = pa.Table.from_pylist(rows, schema=schema)
     pq_path = path.with_suffix(".parquet")
     # both files complete before either is renamed, the JSON last: a failed or interrupted write
