@@ -22,8 +22,10 @@ from . import hypotheses as hyp
 from .config import MapConfig
 from .geometry import apply_points, compose, inverse, pose2_of, rotate_covs
 from .keyframes import KeyframeStore
+from .keys import Assoc, Parent
 from .metric import FrameObservations, MetricLayer
 from .particle import Particle, slot_points
+from .streams import SequentialStreams, Streams
 from .visibility import ExploredGrid, View
 
 _LOG2PI = math.log(2 * math.pi)
@@ -39,8 +41,13 @@ def logsumexp(a: np.ndarray) -> float:
 
 def sample_index(rng: np.random.Generator, probs: np.ndarray) -> int:
     """One draw from a discrete distribution (rng.choice is ~20x slower for small arrays)."""
+    return index_of_uniform(rng.random(), probs)
+
+
+def index_of_uniform(u: float, probs: np.ndarray) -> int:
+    """The discrete draw a uniform ``u`` in [0, 1) gives (inverse CDF)."""
     c = np.cumsum(probs)
-    return min(int(np.searchsorted(c, rng.random() * c[-1], side="right")), len(probs) - 1)
+    return min(int(np.searchsorted(c, u * c[-1], side="right")), len(probs) - 1)
 
 
 def suppress_duplicates(obs: list[Observation3D], fraction: float) -> list[Observation3D]:
@@ -72,9 +79,13 @@ class SemanticMap:
     returns one ``WorldHypothesis`` per particle (weights sum to 1).
     """
 
-    def __init__(self, config: MapConfig | None = None, rng: np.random.Generator | None = None) -> None:
+    def __init__(self, config: MapConfig | None = None, rng: np.random.Generator | None = None, *,
+                 streams: Streams | None = None) -> None:
         self.config = cfg = config or MapConfig()
         self.rng = rng if rng is not None else np.random.default_rng(0)
+        # each random decision's stream (streams.DecisionStreams: common random numbers across runs)
+        self.streams: Streams = streams if streams is not None else SequentialStreams(self.rng)
+        self._event_frame, self._event = -1, 0
         layer = MetricLayer(cfg)
         self.particles: list[Particle] = [Particle(layer) for _ in range(cfg.particles)]
         self.grid = ExploredGrid(cfg)
@@ -129,7 +140,7 @@ class SemanticMap:
         for p in self.particles:
             for q in [q for q in p.predicted if np.hypot(*(q.mean[:2] - xy)) <= radius]:
                 if p.find(q.id) is not None:
-                    if q.parent is not None and q.parent[0] == "L" and q.relation in ("inside", "on"):
+                    if q.parent is not None and q.parent[0] == Parent.LANDMARK and q.relation in ("inside", "on"):
                         slots[(id(p.layer), int(q.parent[1]), q.cls)] = p.layer
                     p.remove(q.id)
                     done += 1
@@ -216,7 +227,7 @@ class SemanticMap:
             rels = list(seen_rels)
             for q in p.predicted:
                 if q.parent is not None:
-                    ref = f"obj{q.parent[1]}" if q.parent[0] == "L" else q.parent[1]
+                    ref = f"obj{q.parent[1]}" if q.parent[0] == Parent.LANDMARK else q.parent[1]
                     rels.append(WorldRelation(q.id, q.relation or "near", ref))
             out.append(WorldHypothesis(tuple(objs), tuple(rels), float(w[i]), self.robot_pose(i), i))
         return out
@@ -274,8 +285,9 @@ class SemanticMap:
 
         # 1. per particle: sample associations, multiply the weight by the normalizer
         sigs = []
-        for p in self.particles:
-            sigs.append(self._associate(p, fo, pre[id(p.layer)]))
+        event = self._next_event()
+        for i, p in enumerate(self.particles):
+            sigs.append(self._associate(p, fo, pre[id(p.layer)], (*event, i)))
         t_assoc = time.perf_counter()
 
         # 2. per distinct (layer, association) group: one iSAM2 update, copying shared layers on write
@@ -336,7 +348,7 @@ class SemanticMap:
             loglik = np.where(ok, ll + np.log(np.maximum(cls_term, 1e-300)), -np.inf)
         return {"corr": corr, "zp": zp, "rp": rp, "loglik": loglik}
 
-    def _associate(self, p: Particle, fo: FrameObservations, pre: dict) -> tuple[tuple, dict]:
+    def _associate(self, p: Particle, fo: FrameObservations, pre: dict, key: tuple[int, ...] = ()) -> tuple[tuple, dict]:
         cfg = self.config
         if not fo.k:
             return (), {}
@@ -361,7 +373,10 @@ class SemanticMap:
         confirmed: dict[int, str] = {}  # entry position -> predicted id
         log_new = math.log(cfg.new_object_rate * cfg.new_object_density)
         log_w = 0.0
+        ordinal: dict[int, int] = {}  # observations of a class so far: the draw's key, not its position
         for k in range(fo.k):
+            ck = int(fo.cls[k])
+            ordinal[ck] = ordinal.get(ck, -1) + 1
             ll = np.where(used_l, -np.inf, loglik[k])
             lh = np.where(used_h, -np.inf, hl[k])
             log_clutter = math.log(cfg.clutter_rate * cfg.new_object_density * max(1.0 - fo.p_true[k], 1e-3))
@@ -369,19 +384,19 @@ class SemanticMap:
             eta = logsumexp(terms)
             log_w += eta
             probs = np.exp(terms - eta)
-            c = sample_index(self.rng, probs)
+            c = index_of_uniform(self.streams.uniform("associate", *key, ck, ordinal[ck]), probs)
             nl = len(ll)
             if c < nl:
                 used_l[c] = True
-                entries.append((k, "L", c))
+                entries.append((k, Assoc.LANDMARK, c))
             elif c < nl + np_:
                 h = c - nl
                 used_h[h] = True
                 q = preds[h]
                 confirmed[len(entries)] = q.id
-                entries.append((k, "H", tuple(np.round(q.mean, 9)), tuple(np.round(q.cov.ravel(), 12))))
+                entries.append((k, Assoc.HYPOTHESIS, tuple(np.round(q.mean, 9)), tuple(np.round(q.cov.ravel(), 12))))
             elif c == nl + np_:
-                entries.append((k, "N"))
+                entries.append((k, Assoc.NEW))
             # else clutter: no entry
         p.log_w += log_w
         return tuple(entries), {"confirmed": confirmed, "used_h": {preds[h].id for h in np.nonzero(used_h)[0]}}
@@ -391,8 +406,8 @@ class SemanticMap:
         for pos, pid in info.get("confirmed", {}).items():
             j = idx[pos]
             for q in p.predicted:
-                if q.parent == ("P", pid):
-                    q.parent = ("L", j)
+                if q.parent == (Parent.PREDICTED, pid):
+                    q.parent = (Parent.LANDMARK, j)
             p.predicted = [q for q in p.predicted if q.id != pid]
 
     def _expected_log_miss(self, vis: np.ndarray) -> np.ndarray:
@@ -408,11 +423,11 @@ class SemanticMap:
         classes = lay.classes()
         hit = np.zeros(lay.size, dtype=bool)
         for e in entries:
-            if e[1] == "L":
+            if e[1] == Assoc.LANDMARK:
                 hit[e[2]] = True
         # seen objects of mapped classes that should have been detected and were not
         cand = np.isin(classes, mapped_idx) & ~hit
-        cand[len(cand) - sum(1 for e in entries if e[1] != "L"):] = False  # landmarks born this frame
+        cand[len(cand) - sum(1 for e in entries if e[1] != Assoc.LANDMARK):] = False  # landmarks born this frame
         if cand.any():
             vis = view.visibility(pts[cand], half[cand])
             miss = self._expected_log_miss(vis)
@@ -488,11 +503,19 @@ class SemanticMap:
     def _ensure_annotations(self) -> None:
         if not self.annotations:
             return
+        event = self._next_event()
         for i, p in enumerate(self.particles):
             hyp.prune(p, self.annotations)
             yaw = self.robot_pose(i).yaw
-            if hyp.ensure(p, self.annotations, self.grid, self.config, self.rng, yaw):
+            if hyp.ensure(p, self.annotations, self.grid, self.config, self.streams.rng("hypothesis", *event, i), yaw):
                 p.follow_parents(self.config.slot_sigma_xy)
+
+    def _next_event(self) -> tuple[int, int]:
+        """(map frame, decision group within the frame): the first part of every decision's key."""
+        if self._event_frame != self.frames:
+            self._event_frame, self._event = self.frames, 0
+        self._event += 1
+        return self.frames, self._event
 
     def _normalize(self) -> None:
         lw = np.array([p.log_w for p in self.particles])
@@ -504,7 +527,7 @@ class SemanticMap:
         """Systematic resampling; copies share their metric layer until they diverge."""
         n = len(self.particles)
         w = self.weights()
-        pos = (self.rng.random() + np.arange(n)) / n
+        pos = (self.streams.uniform("resample", *self._next_event()) + np.arange(n)) / n
         idx = np.minimum(np.searchsorted(np.cumsum(w), pos), n - 1)
         taken: set[int] = set()
         new = []

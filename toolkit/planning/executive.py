@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Iterable
 
 import numpy as np
@@ -40,9 +41,23 @@ PROGRESS_WINDOW = 8  # cycles of "moving" that must get the robot at least MIN_P
 MIN_PROGRESS_M = 0.4  # remembered collision spots (the oldest are forgotten: the robot may have been wrong)
 
 
+class MotionStatus(StrEnum):
+    """What the executive's motion for one cycle means (the module docstring); ``CONFIRMING`` is the
+    closed loop's: at a seen target's goal, looking again before the arm goes."""
+
+    MOVING = "moving"
+    LOOKING = "looking"
+    ARRIVED = "arrived"
+    EXPLORING = "exploring"
+    BLOCKED = "blocked"
+    RECOVERING = "recovering"
+    NO_PATH = "no_path"
+    CONFIRMING = "confirming"
+
+
 @dataclass(frozen=True)
 class Motion:
-    status: str
+    status: MotionStatus
     commands: tuple[Command, ...]
     path: tuple[tuple[float, float], ...] = ()
     goal: tuple[float, float, float] | None = None
@@ -98,17 +113,17 @@ class Executive:
             self._moving_cycles = 0
             self._stalls += 1
             self._target_stalls += 2
-            return self._emit(Motion("recovering", self._recovery()), 0.05, 0.1)
+            return self._emit(Motion(MotionStatus.RECOVERING, self._recovery()), 0.05, 0.1)
         if self._check_stall((x, y, yaw)):
             if self._expected_move > 0:  # it hit something ahead: remember it as an obstacle
                 bx, by = x + 0.6 * math.cos(yaw), y + 0.6 * math.sin(yaw)
                 self.bumps.append((bx, by))  # kept apart from the grid: lidar beams pass over it
                 del self.bumps[:-MAX_BUMPS]
-            return self._emit(Motion("recovering", self._recovery()), 0.05, 0.1)
+            return self._emit(Motion(MotionStatus.RECOVERING, self._recovery()), 0.05, 0.1)
         if behavior is None or behavior.goal is None:
             self._last_target = None
             turn = self.controller.turn(yaw, yaw + math.pi / 4)
-            return self._emit(Motion("exploring", tuple(turn)), 0.0, math.pi / 4)
+            return self._emit(Motion(MotionStatus.EXPLORING, tuple(turn)), 0.0, math.pi / 4)
         gx, gy, gyaw = behavior.goal
         key = (behavior.target, round(gx, 1), round(gy, 1))  # ids of hypotheses are particle-local
         if self._last_target is None or key[0] != self._last_target[0] or math.dist(key[1:], self._last_target[1:]) > 0.3:
@@ -120,7 +135,7 @@ class Executive:
             return self._at_goal(pose, behavior)  # there, or as near as the clutter lets it get
         if self._target_stalls >= STALLS_TO_GIVE_UP:
             self._target_stalls = 0
-            return self._emit(Motion("blocked", (), (), behavior.goal), 0.0)
+            return self._emit(Motion(MotionStatus.BLOCKED, (), (), behavior.goal), 0.0)
         target_id = behavior.target
         obstacles = [o for o in objects if o.id != target_id and not o.is_predicted]
         path = self.plan((x, y), (gx, gy), obstacles)
@@ -128,23 +143,23 @@ class Executive:
             path = self.plan((x, y), (gx, gy), obstacles, radius_m=HALF_WIDTH_M, use_bumps=False)
         if path is None:
             turn = self.controller.turn(yaw, yaw + math.pi / 4)
-            return self._emit(Motion("no_path", tuple(turn), (), behavior.goal), 0.0, math.pi / 4)
+            return self._emit(Motion(MotionStatus.NO_PATH, tuple(turn), (), behavior.goal), 0.0, math.pi / 4)
         cmds, end, arrived = self.controller.follow((x, y, yaw), path, goal_yaw=gyaw, arrive_tol_m=0.05)
         moved = math.hypot(end[0] - x, end[1] - y)
         self._moving_cycles += 1
-        return self._emit(Motion("moving", tuple(cmds), tuple(path), behavior.goal), moved, _turned(cmds))
+        return self._emit(Motion(MotionStatus.MOVING, tuple(cmds), tuple(path), behavior.goal), moved, _turned(cmds))
 
     def _at_goal(self, pose: Transform, b: Behavior) -> Motion:
         gx, gy, gyaw = b.goal  # type: ignore[misc]
         yaw = pose.yaw
         if not b.target_is_predicted:
             cmds = self.controller.turn(yaw, gyaw)
-            return self._emit(Motion("arrived", tuple(cmds), (), b.goal), 0.0, _turned(cmds))
+            return self._emit(Motion(MotionStatus.ARRIVED, tuple(cmds), (), b.goal), 0.0, _turned(cmds))
         # Looking for a hypothesized target: face it, then sweep left and right of it.
         sweep = (0.0, LOOK_SWEEP_RAD, -LOOK_SWEEP_RAD)[self._looks % 3]
         self._looks += 1
         cmds = self.controller.turn(yaw, gyaw + sweep)
-        return self._emit(Motion("looking", tuple(cmds), (), b.goal), 0.0, _turned(cmds))
+        return self._emit(Motion(MotionStatus.LOOKING, tuple(cmds), (), b.goal), 0.0, _turned(cmds))
 
     def _recovery(self) -> tuple[Command, ...]:
         """Escape moves, a different one after each stall: back off and turn either way, then forward
@@ -182,7 +197,7 @@ class Executive:
         return stalled
 
     def _emit(self, m: Motion, expected_move: float, expected_turn: float = 0.0) -> Motion:
-        if m.status != "moving":
+        if m.status is not MotionStatus.MOVING:
             self._moving_cycles = 0
         self._expected_move = expected_move
         self._expected_turn = expected_turn

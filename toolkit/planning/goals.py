@@ -22,6 +22,8 @@ from ..transforms import Transform
 from .grid import ROBOT_RADIUS_M, OccupancyGrid
 
 CANDIDATES = 24
+KEEP_RATIO = 1.3  # the goal kept for a target stays while its path is at most this times the best one's,
+KEEP_SLACK_M = 1.0  # plus this much: the goal does not jump sides as each step's path lengths shift
 AVOID_RADIUS_M = 0.8
 VIEW_FRACTION = 0.8
 
@@ -57,7 +59,8 @@ def goal_radius(target: WorldObject, view: ViewGeometry) -> float:
 
 def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: OccupancyGrid | None = None, *,
               view: ViewGeometry = ViewGeometry(), avoid: Sequence[tuple[float, float]] = (),
-              blocked: np.ndarray | None = None, reach: np.ndarray | None = None) -> tuple[float, float, float]:
+              blocked: np.ndarray | None = None, reach: np.ndarray | None = None,
+              keep: tuple[float, float] | None = None) -> tuple[float, float, float]:
     """(x, y, yaw) next to ``target``: free in ``grid`` if given, nearest to the robot, facing the target.
 
     With ``blocked`` (the planner's obstacle mask over ``grid``) spots are checked against it instead of
@@ -65,6 +68,8 @@ def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: Occupanc
     ``astar.path_distances``) only reachable spots count and "nearest" means the shortest path.
     Spots within ``AVOID_RADIUS_M`` of ``avoid`` (viewpoints already tried for this place) are skipped
     while others remain, so a hypothesis the camera could not check from one side is seen from another.
+    ``keep`` (the goal chosen for this target before) wins while it is still a free, reachable stand-off
+    whose path is within ``KEEP_RATIO`` x + ``KEEP_SLACK_M`` of the nearest spot's.
     """
     tx, ty = float(target.position[0]), float(target.position[1])
     rad = goal_radius(target, view)
@@ -98,4 +103,26 @@ def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: Occupanc
         gx, gy = tx + rad * math.cos(toward), ty + rad * math.sin(toward)
     else:
         gx, gy = best[1], best[2]
+        kd = _kept_distance(keep, (tx, ty), rad, robot_xy, grid, blocked, reach, avoid)
+        if keep is not None and kd is not None and kd <= KEEP_RATIO * best[0] + KEEP_SLACK_M:
+            gx, gy = keep
     return gx, gy, math.atan2(ty - gy, tx - gx)
+
+
+def _kept_distance(keep, target_xy, rad, robot_xy, grid, blocked, reach, avoid) -> float | None:
+    """The path (or straight-line) distance to ``keep`` when it is still a usable stand-off, else None."""
+    if keep is None:
+        return None
+    r = math.dist(keep, target_xy)
+    if not (0.9 * rad <= r <= 1.5 * rad) or any(math.dist(keep, a) < AVOID_RADIUS_M for a in avoid):
+        return None
+    if grid is None:
+        return math.dist(keep, robot_xy)
+    if not grid.contains(*keep):
+        return None
+    cell = grid.to_cell(*keep)
+    if (blocked[cell] if blocked is not None else not grid.is_free(*keep)):
+        return None
+    if reach is not None:
+        return float(reach[cell]) * grid.resolution if reach[cell] >= 0 else None
+    return math.dist(keep, robot_xy)

@@ -1,8 +1,11 @@
 """An occupancy grid built from 2D lidar scans (log-odds), and the inflated obstacle mask planners use.
 
 Cells start unknown (log-odds 0). Each scan marks the cells its beams cross as free and the cell of each
-return as occupied. Planning treats unknown as free (the robot explores optimistically) and inflates
-occupied cells by the robot's radius so paths keep the Husky's footprint off obstacles.
+return as occupied. A second layer holds what the depth camera sees below and above the lidar's plane
+(``update_depth``, points from ``planning.depth``): obstacle points raise their cell, floor points lower
+it. A cell is occupied when either layer says so. Planning treats unknown as free (the robot explores
+optimistically) and inflates occupied cells by the robot's radius so paths keep the Husky's footprint
+off obstacles.
 """
 
 from __future__ import annotations
@@ -19,6 +22,9 @@ L_FREE = -0.4
 L_OCC = 0.85
 L_MIN, L_MAX = -2.0, 3.5
 OCC_THRESHOLD = 0.6  # log-odds above which a cell counts as occupied
+D_OCC = 0.9  # depth layer: one frame's obstacle points make a cell occupied
+D_FREE = -0.3  # floor points clear it over a few frames (noise and the robot's own drift)
+D_MIN_POINTS = 2  # points of one frame in a cell before it counts as an obstacle (single-pixel noise)
 ROBOT_RADIUS_M = 0.45  # Husky A200 is 0.99 x 0.67 m: half the diagonal is 0.6 (turning in place), half the width 0.34
 
 
@@ -33,6 +39,7 @@ class OccupancyGrid:
         self.width = max(1, int(math.ceil((xmax - xmin) / self.resolution)))
         self.height = max(1, int(math.ceil((ymax - ymin) / self.resolution)))
         self.logodds = np.zeros((self.height, self.width), dtype=np.float32)  # [row = y, col = x]
+        self.depth_logodds = np.zeros((self.height, self.width), dtype=np.float32)  # the camera's layer
         self.max_update_range_m = max_update_range_m
         self.beam_stride = max(1, beam_stride)
         self.scans = 0
@@ -80,6 +87,26 @@ class OccupancyGrid:
         self.scans += 1
         self._inflated = None
 
+    def update_depth(self, obstacles: np.ndarray, floor: np.ndarray) -> None:
+        """Integrate one depth frame's points (map x, y; ``planning.depth.depth_points``): cells with at
+        least ``D_MIN_POINTS`` obstacle points go up, cells with floor points and none go down."""
+        occ = self._cells(obstacles)
+        cells, counts = np.unique(occ, return_counts=True)
+        hit = cells[counts >= D_MIN_POINTS]
+        free = np.setdiff1d(self._cells(floor), occ)
+        flat = self.depth_logodds.reshape(-1)
+        flat[hit] += D_OCC
+        flat[free] += D_FREE
+        np.clip(self.depth_logodds, L_MIN, L_MAX, out=self.depth_logodds)
+        self._inflated = None
+
+    def _cells(self, xy: np.ndarray) -> np.ndarray:
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        c = np.floor((xy[:, 0] - self.bounds[0]) / self.resolution).astype(np.int64)
+        r = np.floor((xy[:, 1] - self.bounds[1]) / self.resolution).astype(np.int64)
+        ok = (c >= 0) & (c < self.width) & (r >= 0) & (r < self.height)
+        return r[ok] * self.width + c[ok]
+
     def _add(self, xs: np.ndarray, ys: np.ndarray, value: float) -> None:
         c = ((xs - self.bounds[0]) / self.resolution).astype(np.int64)
         r = ((ys - self.bounds[1]) / self.resolution).astype(np.int64)
@@ -98,7 +125,7 @@ class OccupancyGrid:
 
     # -- queries -----------------------------------------------------------------------------------
     def occupied(self) -> np.ndarray:
-        return self.logodds > OCC_THRESHOLD
+        return (self.logodds > OCC_THRESHOLD) | (self.depth_logodds > OCC_THRESHOLD)
 
     def known_free(self) -> np.ndarray:
         return self.logodds < -OCC_THRESHOLD

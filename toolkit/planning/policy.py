@@ -7,6 +7,13 @@ behaviors in space, not over particle-local ids:  P(beta) = sum_i p(beta | ..., 
 The policy picks beta* = argmax psi(beta) P(beta) with psi = exp(-d^2 / 10), d the distance from the
 robot to the behavior's goal (the paper's choice). With unmerged behaviors this is exactly the paper's
 argmax over (beta, i) of psi p(beta | ..., world_i) p(world_i).
+
+Commitment (``Commitment``): two targets of nearly equal score make the argmax flip as the particles'
+weights jitter and the path lengths change with every step, and the robot swings between two goals.
+The chosen target is kept while the robot gains on it; a challenger takes over only with a score
+``SWITCH_MARGIN`` times the kept one's, or once the commitment lapses: the kept target's probability
+fell below ``EVIDENCE_DROP`` of what it was when chosen (the map learned something), or the path to it
+grew ``HEADWAY_SLACK_M`` beyond the shortest it has been (the robot is not getting there).
 """
 
 from __future__ import annotations
@@ -19,6 +26,10 @@ from ..messages import Behavior, WorldHypothesis, WorldObject
 
 MERGE_DISTANCE_M = 0.5
 PSI_SCALE = 10.0
+SWITCH_MARGIN = 1.5
+EVIDENCE_DROP = 0.5
+HEADWAY_SLACK_M = 1.0
+KEEP_RADIUS_M = 1.0  # the kept target is the candidate of its type and class this near (hypotheses move)
 
 
 def psi(distance_m: float) -> float:
@@ -84,3 +95,80 @@ def choose(candidates: Sequence[Candidate], robot_xy: tuple[float, float],
                         target_class=c.behavior.target_class or c.target.class_name)
             best = replace(c, behavior=b, score=s)
     return best
+
+
+@dataclass
+class Commitment:
+    """The target the policy keeps (see the module docstring); ``None`` fields: nothing kept yet."""
+
+    behavior_type: str | None = None
+    class_name: str | None = None
+    predicted: bool = False
+    xy: tuple[float, float] = (0.0, 0.0)
+    probability: float = 0.0  # its probability when chosen
+    best_distance_m: float = math.inf
+    goal: tuple[float, float] | None = None  # the kept target's last goal (goals.goal_near keeps it)
+    switches: int = 0  # times a different target was taken up while one was kept
+    lapses: int = 0  # times the commitment lapsed
+
+    def find(self, candidates: Sequence[Candidate]) -> Candidate | None:
+        if self.behavior_type is None:
+            return None
+        near = [c for c in candidates if c.behavior.type == self.behavior_type and c.target.class_name == self.class_name
+                and c.target.is_predicted == self.predicted and math.dist(c.target.position[:2], self.xy) < KEEP_RADIUS_M]
+        return min(near, key=lambda c: math.dist(c.target.position[:2], self.xy)) if near else None
+
+    def goal_for(self, target: WorldObject) -> tuple[float, float] | None:
+        """The goal to keep for ``target`` when it is the kept target."""
+        if (self.behavior_type is None or self.goal is None or target.class_name != self.class_name
+                or target.is_predicted != self.predicted or math.dist(target.position[:2], self.xy) >= KEEP_RADIUS_M):
+            return None
+        return self.goal
+
+    def release_near(self, xy: tuple[float, float], radius_m: float) -> None:
+        """The place near ``xy`` was given up: keep nothing there."""
+        if self.behavior_type is not None and math.dist(self.xy, xy) < radius_m:
+            self.behavior_type = None
+
+    def take(self, chosen: Candidate | None, distance_m: float) -> None:
+        if chosen is None:
+            self.behavior_type = None
+            return
+        o = chosen.target
+        same = (self.behavior_type == chosen.behavior.type and self.class_name == o.class_name
+                and self.predicted == o.is_predicted and math.dist(self.xy, o.position[:2]) < KEEP_RADIUS_M)
+        if not same:
+            self.switches += int(self.behavior_type is not None)
+            self.probability, self.best_distance_m = chosen.probability, distance_m
+        self.behavior_type, self.class_name, self.predicted = chosen.behavior.type, o.class_name, o.is_predicted
+        self.xy = (float(o.position[0]), float(o.position[1]))
+        g = chosen.behavior.goal
+        self.goal = (float(g[0]), float(g[1])) if g is not None else None
+        self.best_distance_m = min(self.best_distance_m, distance_m)
+
+
+def choose_committed(candidates: Sequence[Candidate], robot_xy: tuple[float, float],
+                     goal_of: Callable[[WorldObject], tuple[float, float, float]],
+                     distance: Callable[[tuple[float, float, float]], float], commitment: Commitment) -> Candidate | None:
+    """``choose`` with ``commitment``: the kept target stays unless a challenger beats it by
+    ``SWITCH_MARGIN`` or the commitment has lapsed; ``commitment`` is updated with the choice."""
+    best = choose(candidates, robot_xy, goal_of, distance)
+    kept = commitment.find(candidates)
+    if best is None or kept is None:
+        commitment.take(best, distance(best.behavior.goal) if best is not None and best.behavior.goal else math.inf)
+        return best
+    kept_best = choose([kept], robot_xy, goal_of, distance)
+    assert kept_best is not None
+    d_kept = distance(kept_best.behavior.goal) if kept_best.behavior.goal else math.inf
+    lapsed = (kept.probability < EVIDENCE_DROP * commitment.probability
+              or d_kept > commitment.best_distance_m + HEADWAY_SLACK_M)
+    if lapsed:
+        commitment.lapses += 1
+        commitment.behavior_type = None  # a fresh commitment to whatever wins now, even the same target
+        pick = best
+    elif best.score > SWITCH_MARGIN * kept_best.score:
+        pick = best
+    else:
+        pick = kept_best
+    commitment.take(pick, distance(pick.behavior.goal) if pick.behavior.goal else math.inf)
+    return pick

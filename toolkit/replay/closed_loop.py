@@ -2,19 +2,22 @@
 
 Per perception cycle: the simulator renders a frame at its clock; the pipeline steps on it; the
 executive turns the chosen behavior into commands for at most ``speed_limit_m_per_cycle`` of path.
-The simulated clock advances by the wall time the cycle really took (pipeline step plus planning: a
-slower EP loop makes EP slower, as on the robot), then by the motion time of the commands. An
-instruction's own processing time (language, re-analysis of past frames) is added the same way.
+The closed loop owns the clock: it charges the cycle's computing as its ``Clock`` says
+(``toolkit.replay.compute``: this machine's wall time for the step and the planning, or a compute
+profile's model of the robot's computer, ``RunConfig.compute``), then the motion time of the commands.
+An instruction's own processing (language, re-analysis of past frames) is charged the same way.
 
-A task ends when the executive is at the goal of a seen (not hypothesized) target. Retrieve and pickup
-then simulate the arm (no arm dynamics are modelled): the goal is a camera stand-off, beyond the UR5's
-reach (0.85 m from its mount 0.30 m ahead of base_link), so the robot first creeps straight ahead until
-the target is ``GRASP_DISTANCE_M`` from base_link (that distance at ``APPROACH_SPEED_MPS``), then
-``ARM_S`` seconds of arm motion (unfold, grasp, lift; stow too for retrieve) are added to the clock.
-The grasp succeeds when the true target lies ahead (within 45 degrees of the heading) and no farther
-than ``MAX_APPROACH_M``. The task counts as a success when the mapped target, carried into the true map
-frame by the odometry error of the moment, lies within ``TARGET_TOLERANCE_M`` of the task's true
-target, the behavior type is the task's, and the grasp (if any) succeeds.
+A task ends when the executive is at the goal of a seen (not hypothesized) target that the frame
+confirms (``_confirmed``). Grading the arrival (``_Episode.grade_arrival``): retrieve and pickup then
+simulate the arm (no arm dynamics are modelled, ``arm_time_s``): the goal is a camera stand-off,
+beyond the UR5's reach (0.85 m from its mount 0.30 m ahead of base_link), so the robot first creeps
+straight ahead until the target is ``GRASP_DISTANCE_M`` from base_link (that distance at
+``APPROACH_SPEED_MPS``), then ``ARM_S`` seconds of arm motion (unfold, grasp, lift; stow too for
+retrieve). The grasp succeeds (``grasp_ok``) when the true target lies ahead (within 45 degrees of the
+heading) and no farther than ``MAX_APPROACH_M``. The task counts as a success when the mapped target,
+carried into the true map frame by the odometry error of the moment, lies within
+``TARGET_TOLERANCE_M`` of the task's true target, the behavior type is the task's, and the grasp (if
+any) succeeds.
 """
 
 from __future__ import annotations
@@ -22,19 +25,23 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable
+from typing import Any, Callable, Protocol
 
 from ..config import RunConfig
-from ..messages import WorldObject
-from ..planning.controller import Controller
-from ..planning.executive import Executive
+from ..messages import Frame, StepResult, WorldObject
+from ..planning.controller import Command, Controller
+from ..planning.executive import Executive, Motion, MotionStatus
 from ..progress import progress_bar
+from ..transforms import Transform
+from .compute import Clock, clock_for
 from .metrics import RunMetrics, TaskRecord
+from .results import run_entry
 
 ARM_S = {"retrieve": 8.0, "pickup": 6.0, "navigate": 0.0}  # UR5 unfold, grasp, lift (and stow for retrieve)
 GRASP_DISTANCE_M = 1.0  # target to base_link when the arm grasps: inside the reach of 0.30 + 0.85 m
 APPROACH_SPEED_MPS = 0.3
 MAX_APPROACH_M = 2.5
+GRASP_BEARING_RAD = math.radians(45)
 TARGET_TOLERANCE_M = 0.5
 FIRST_COMMAND = "retrieve the ball inside the box"
 CONFIRM_TRIES = 3  # arrivals at a seen target that the frame does not show before the place is discounted
@@ -45,6 +52,32 @@ LOOK_RAD = (0.0, 0.3, -0.3)
 MAX_LOOKS = 6  # cycles spent looking at one hypothesized target before its place is discounted
 
 
+class SimSource(Protocol):
+    """What the closed loop needs of a simulator (``toolkit.sim.simulator.Simulator``)."""
+
+    clock_ns: int
+
+    @property
+    def true_pose(self) -> Transform: ...
+
+    @property
+    def odom_pose(self) -> Transform: ...
+
+    def frame(self) -> Frame: ...
+
+    def advance(self, v_mps: float, w_radps: float, dt_s: float) -> bool: ...
+
+
+@dataclass(frozen=True)
+class CycleRecord:
+    """One perception cycle's charge on the clock (the sweep re-prices runs from these)."""
+
+    task: int
+    compute_s: float
+    motion_s: float
+    detectors: tuple[str, ...]
+
+
 @dataclass
 class ClosedLoopRun:
     mode: str
@@ -52,6 +85,24 @@ class ClosedLoopRun:
     metrics: RunMetrics
     entry: dict[str, Any]
     trajectory: list[tuple[float, float, float]] = field(default_factory=list)  # true x, y, t_s
+    cycles: list[CycleRecord] = field(default_factory=list)
+    reanalyses: list[tuple[int, int, tuple[str, ...]]] = field(default_factory=list)  # task, keyframes, detectors
+
+    def ledger(self) -> dict[str, Any]:
+        """What the clock charged, per task, in a form a different profile can re-price
+        (``toolkit.replay.paired.reprice``): cycles by detector set, compute and the re-analysis."""
+        tasks = []
+        for k, t in enumerate(self.metrics.tasks):
+            sets: dict[str, int] = {}
+            for c in self.cycles:
+                if c.task == k:
+                    key = ",".join(c.detectors)
+                    sets[key] = sets.get(key, 0) + 1
+            re = [(f, list(d)) for tk, f, d in self.reanalyses if tk == k]
+            tasks.append({"time_s": t.time_s, "success": t.success,
+                          "compute_s": sum(c.compute_s for c in self.cycles if c.task == k),
+                          "detector_sets": sets, "reanalysis": re})
+        return {"tasks": tasks}
 
 
 def protocol(world) -> list:
@@ -62,7 +113,23 @@ def protocol(world) -> list:
     return (first[:1] + rest[:1]) if first else tasks[:2]
 
 
-def _truth_of(sim, believed_pose, obj: WorldObject) -> tuple[float, float]:
+def arm_time_s(behavior_type: str, reach_m: float) -> float:
+    """The arm model: creep to ``GRASP_DISTANCE_M`` of the target, then the UR5's fixed motion time."""
+    arm = ARM_S.get(behavior_type, 0.0)
+    if arm > 0:
+        arm += max(0.0, reach_m - GRASP_DISTANCE_M) / APPROACH_SPEED_MPS
+    return arm
+
+
+def grasp_ok(truth: WorldObject | Any, robot: Transform) -> bool:
+    """The grasp check: the true target ahead of the robot and within ``MAX_APPROACH_M``."""
+    dx, dy = truth.position[0] - robot.translation[0], truth.position[1] - robot.translation[1]
+    bearing = math.atan2(dy, dx) - robot.yaw
+    bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
+    return math.hypot(dx, dy) <= MAX_APPROACH_M and abs(bearing) < GRASP_BEARING_RAD
+
+
+def _truth_of(sim: SimSource, believed_pose: Transform, obj: WorldObject) -> tuple[float, float]:
     """A point of the robot's map carried into the true map frame: its offset from the robot's own pose
     estimate, applied to the true pose (the localization error of this moment)."""
     corr = sim.true_pose @ believed_pose.inverse()
@@ -70,14 +137,15 @@ def _truth_of(sim, believed_pose, obj: WorldObject) -> tuple[float, float]:
     return float(p[0]), float(p[1])
 
 
-def _turned_by(motion) -> float:
+def _turned_by(motion: Motion) -> float:
     return float(sum(c.w_radps * c.dt_s for c in motion.commands))
 
 
-def _confirmed(res, frame, robot, best) -> bool:
+def _confirmed(res: StepResult, frame: Frame, robot: Transform, best) -> bool:
     """Does this frame hold a detection of the chosen target (same class, lifted within
     ``CONFIRM_RADIUS_M`` of it), and does the map believe the target real (existence at least
-    ``CONFIRM_EXISTENCE``, from at least ``CONFIRM_DETECTIONS`` frames)? Observations are in the frame's pose; the target is in the map's."""
+    ``CONFIRM_EXISTENCE``, from at least ``CONFIRM_DETECTIONS`` frames)? Observations are in the
+    frame's pose; the target is in the map's."""
     if best is None:
         return False
     t = best.target
@@ -93,12 +161,191 @@ def _confirmed(res, frame, robot, best) -> bool:
     return False
 
 
+class _Episode:
+    """One run of the protocol: the simulator, the pipeline, the executive and the clock together."""
+
+    def __init__(self, world, config: RunConfig, sim: SimSource, pipe, clock: Clock, logger, quiet: bool) -> None:
+        self.world, self.config, self.sim, self.pipe, self.clock = world, config, sim, pipe, clock
+        self.logger, self.quiet = logger, quiet
+        self.ex = Executive(pipe.grid, Controller(max_step_m=config.speed_limit_m_per_cycle), bumps=pipe.bumps)
+        self.metrics = RunMetrics(config.mode)
+        self.t0_ns = sim.clock_ns
+        self.trajectory: list[tuple[float, float, float]] = []
+        self.cycles: list[CycleRecord] = []
+        self.reanalyses: list[tuple[int, int, tuple[str, ...]]] = []
+        self.by_id = {o.id: o for o in world.objects}
+        self._last_logged: tuple | None = None
+        self.switches = 0  # cycles whose chosen target is another than the last cycle's (flip-flopping)
+        self._last_target: tuple | None = None
+
+    # -- the clock ------------------------------------------------------------------------------
+    def now_s(self) -> float:
+        return (self.sim.clock_ns - self.t0_ns) / 1e9
+
+    def wait(self, seconds: float) -> None:
+        if seconds > 0:
+            self.sim.advance(0.0, 0.0, seconds)
+
+    def drive(self, commands: tuple[Command, ...] | list[Command]) -> float:
+        moved = 0.0
+        for c in commands:
+            self.sim.advance(c.v_mps, c.w_radps, c.dt_s)
+            self.metrics.motion_s += c.dt_s
+            self.metrics.distance_m += abs(c.v_mps) * c.dt_s
+            moved += c.dt_s
+        return moved
+
+    def log(self, text: str, level: str = "INFO") -> None:
+        if self.logger is not None:
+            self.logger.log_text(self.now_s(), text, level=level)
+
+    # -- tasks ----------------------------------------------------------------------------------
+    def instruct(self, k: int, task) -> None:
+        w0 = time.perf_counter()
+        ires = self.pipe.instruct(task.text, self.sim.clock_ns)
+        wall = time.perf_counter() - w0
+        reanalysis = self.clock.reanalysis_s(ires.reanalysis_frames, ires.reanalysis_detectors, ires.reanalysis_s)
+        self.wait(self.clock.instruction_s(wall - ires.reanalysis_s) + reanalysis)
+        self.metrics.reanalysis_s += reanalysis  # past-observation analysis as the clock charges it
+        if ires.reanalysis_frames:
+            self.reanalyses.append((k, ires.reanalysis_frames, tuple(ires.reanalysis_detectors)))
+        self.log(f"instruction {k + 1}: {task.text!r} -> detectors {list(ires.detectors)}"
+                 + (f"; re-analyzed {sorted(ires.reanalyzed_classes)} in {ires.reanalysis_s:.2f} s" if ires.reanalysis_s else ""))
+
+    def run_task(self, k: int, task) -> TaskRecord:
+        """Instruct, then cycle until the task ends at a confirmed target or ``max_cycles`` run out."""
+        rec = TaskRecord(task.text, task.behavior, task.target, start_s=self.now_s())
+        self.metrics.tasks.append(rec)
+        self.instruct(k, task)
+        self._last_target = None
+        unconfirmed = 0
+        cfg = self.config
+        with progress_bar(f"{cfg.mode.upper()} task {k + 1}", cfg.max_cycles, quiet=self.quiet, unit="cycles") as advance:
+            for _ in range(cfg.max_cycles):
+                frame = self.sim.frame()
+                res = self.pipe.step(frame, odom_pose=self.sim.odom_pose)
+                w0 = time.perf_counter()
+                top = self.pipe.top_world()
+                robot = res.robot_pose or frame.base_pose  # the pipeline's localization
+                motion = self.ex.act(robot, res.behavior, top.objects if top else ())
+                plan_s = time.perf_counter() - w0
+                compute = self.clock.cycle_s(res.detectors, res.timings_s.get("cycle", 0.0) + plan_s)
+                self.metrics.on_step(res, cycle_s=compute)
+                rec.cycles += 1
+                tp = self.sim.true_pose
+                self.trajectory.append((tp.translation[0], tp.translation[1], self.now_s()))
+                self._log_step(frame, res, motion, robot)
+                self._count_switch(res)
+                self.wait(compute)
+                advance(1, status=str(motion.status))
+                arrived = motion.status is MotionStatus.ARRIVED and res.behavior is not None
+                if arrived and not _confirmed(res, frame, robot, self.pipe.best):
+                    unconfirmed, motion = self.look_again(unconfirmed, motion, robot)
+                elif arrived:
+                    self.grade_arrival(k, task, rec, res, motion, robot)
+                    self.cycles.append(CycleRecord(k, compute, 0.0, tuple(res.detectors)))
+                    return rec
+                if res.behavior is not None and ((motion.status is MotionStatus.LOOKING and self.ex.looks >= MAX_LOOKS)
+                                                 or motion.status is MotionStatus.BLOCKED):
+                    self.give_up_target(res, motion, robot)
+                self.cycles.append(CycleRecord(k, compute, self.drive(motion.commands), tuple(res.detectors)))
+        rec.success = False  # ran out of cycles
+        self.log(f"task {k + 1} FAILED: no target reached in {cfg.max_cycles} cycles", "WARN")
+        return rec
+
+    def look_again(self, unconfirmed: int, motion: Motion, robot: Transform) -> tuple[int, Motion]:
+        """At the goal of a seen target that this frame does not show: look again before the arm goes;
+        after ``CONFIRM_TRIES`` tries the place is discounted and the search goes on."""
+        pipe = self.pipe
+        unconfirmed += 1
+        if unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
+            pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2])
+            unconfirmed = 0
+            t = pipe.best.target
+            self.log(f"{t.class_name} at ({t.position[0]:.1f}, {t.position[1]:.1f}) not confirmed from its goal", "WARN")
+        yaw = robot.yaw + _turned_by(motion)
+        turn = self.ex.controller.turn(yaw, yaw + LOOK_RAD[unconfirmed % 3])
+        return unconfirmed, replace(motion, status=MotionStatus.CONFIRMING, commands=motion.commands + tuple(turn))
+
+    def give_up_target(self, res: StepResult, motion: Motion, robot: Transform) -> None:
+        """Looked long enough at a hypothesized target, or blocked on the way: discount the place."""
+        cand = self.pipe.best
+        if cand is not None and res.behavior is not None:
+            vp = robot.translation[:2] if motion.status is MotionStatus.LOOKING else res.behavior.goal[:2]
+            self.pipe.mark_looked(cand.target.position[:2], vp)
+            t = cand.target
+            self.log(f"looked at {t.class_name}? at ({t.position[0]:.1f}, {t.position[1]:.1f}) for {self.ex.looks} cycles: "
+                     "not there", "WARN")
+        self.ex.reset_target()
+
+    def grade_arrival(self, k: int, task, rec: TaskRecord, res: StepResult, motion: Motion, robot: Transform) -> None:
+        """The task ends here: where the mapped target truly is, the arm model and the grasp check."""
+        b = res.behavior
+        assert b is not None
+        obj = self.pipe.best.target if self.pipe.best is not None else None
+        # where the mapped target truly is, with the odometry error of this frame (before moving)
+        mapped_true = _truth_of(self.sim, robot, obj) if obj is not None else None
+        self.drive(motion.commands)  # the final turn to face the target
+        tp = self.sim.true_pose
+        truth = self.by_id.get(task.target)
+        reach = math.hypot(truth.position[0] - tp.translation[0], truth.position[1] - tp.translation[1]) if truth else 0.0
+        arm = arm_time_s(b.type, reach)
+        self.wait(arm)
+        rec.arm_s = arm
+        rec.chosen_target = b.target
+        ok = obj is not None and truth is not None and b.type == task.behavior
+        if obj is not None and truth is not None and mapped_true is not None:
+            rec.error_m = math.hypot(mapped_true[0] - truth.position[0], mapped_true[1] - truth.position[1])
+            ok = ok and rec.error_m <= TARGET_TOLERANCE_M and obj.class_name == truth.class_name
+            if arm > 0:
+                ok = ok and grasp_ok(truth, tp)
+        rec.success = bool(ok)
+        rec.time_s = self.now_s() - rec.start_s
+        err = rec.error_m if rec.error_m is not None else float("nan")
+        self.log(f"task {k + 1} {'done' if ok else 'FAILED'}: {b.type} {b.target_class} in {rec.time_s:.1f} s "
+                 f"(target error {err:.2f} m)", "INFO" if ok else "WARN")
+
+    def _count_switch(self, res: StepResult) -> None:
+        best = self.pipe.best
+        if res.behavior is None or best is None:
+            return
+        t = best.target
+        key = (res.behavior.type, t.class_name, t.is_predicted, float(t.position[0]), float(t.position[1]))
+        last = self._last_target
+        if last is not None and (last[:3] != key[:3] or math.dist(last[3:], key[3:]) > 1.0):
+            self.switches += 1
+        self._last_target = key
+
+    def _log_step(self, frame: Frame, res: StepResult, motion: Motion, robot: Transform) -> None:
+        if self.logger is None:
+            return
+        self.logger.log_step(self.now_s(), frame, res, hypotheses=res.hypotheses, plan=motion.path, robot_pose=robot)
+        b = res.behavior
+        key = (b.type, b.target, b.goal and tuple(round(v, 1) for v in b.goal[:2]), motion.status) if b else None
+        if key != self._last_logged:
+            self._last_logged = key
+            if b is not None and b.goal is not None:
+                self.log(f"{motion.status}: {b.type}({b.target_class} {b.target}{'?' if b.target_is_predicted else ''}) "
+                         f"p={b.probability:.2f} goal ({b.goal[0]:.1f}, {b.goal[1]:.1f})")
+
+    def entry(self) -> dict[str, Any]:
+        m, pipe = self.metrics, self.pipe
+        counts = {"cycles": m.frames, "motion_s": m.motion_s, "distance_m": m.distance_m,
+                  "behavior_worlds": m.behavior_worlds, "sim_time_s": self.now_s(),
+                  "compute_s": sum(c.compute_s for c in self.cycles), "bumps": len(pipe.bumps),
+                  "target_switches": self.switches}
+        return run_entry("closed_loop", self.config, m, pipe, world=self.world.name, counts=counts,
+                         clock=self.clock.describe())
+
+
 def run_closed_loop(world, config: RunConfig, *, pipeline_factory: Callable | None = None, logger=None,
-                    quiet: bool = True, tasks=None, simulator=None) -> ClosedLoopRun:
-    """Run ``config.mode`` on ``world`` through the protocol; returns the metrics and the result entry."""
+                    quiet: bool = True, tasks=None, simulator: SimSource | None = None,
+                    clock: Clock | None = None) -> ClosedLoopRun:
+    """Run ``config.mode`` on ``world`` through the protocol; returns the metrics and the result entry.
+    ``clock`` overrides the one ``config.compute`` names (the crossover sweep's re-priced profiles)."""
     from ..pipeline.core import Pipeline
-    from ..sim.camera import camera_in_base, default_intrinsics
     from ..planning.goals import ViewGeometry
+    from ..sim.camera import camera_in_base, default_intrinsics
 
     sim = simulator
     if sim is None:
@@ -111,129 +358,10 @@ def run_closed_loop(world, config: RunConfig, *, pipeline_factory: Callable | No
         pipe = Pipeline(config, world.bounds, sensing_range=sensing, view=view)
     else:
         pipe = pipeline_factory(config, world, view)
-    ex = Executive(pipe.grid, Controller(max_step_m=config.speed_limit_m_per_cycle), bumps=pipe.bumps)
-    metrics = RunMetrics(config.mode)
-    t0_ns = sim.clock_ns
-    traj: list[tuple[float, float, float]] = []
-
-    def now_s() -> float:
-        return (sim.clock_ns - t0_ns) / 1e9
-
-    def wait(seconds: float) -> None:
-        if seconds > 0:
-            sim.advance(0.0, 0.0, seconds)
-
-    task_list = list(tasks) if tasks is not None else protocol(world)
-    by_id = {o.id: o for o in world.objects}
-    last_logged = None
-    for k, task in enumerate(task_list):
-        unconfirmed = 0
-        rec = TaskRecord(task.text, task.behavior, task.target, start_s=now_s())
-        metrics.tasks.append(rec)
-        w0 = time.perf_counter()
-        ires = pipe.instruct(task.text, sim.clock_ns)
-        wait(time.perf_counter() - w0)
-        metrics.reanalysis_s += ires.reanalysis_s
-        if logger is not None:
-            logger.log_text(now_s(), f"instruction {k + 1}: {task.text!r} -> detectors {list(ires.detectors)}"
-                            + (f"; re-analyzed {sorted(ires.reanalyzed_classes)} in {ires.reanalysis_s:.2f} s" if ires.reanalysis_s else ""))
-        with progress_bar(f"{config.mode.upper()} task {k + 1}", config.max_cycles, quiet=quiet, unit="cycles") as advance:
-            for cycle in range(config.max_cycles):
-                frame = sim.frame()
-                res = pipe.step(frame, odom_pose=getattr(sim, "odom_pose", None))
-                w0 = time.perf_counter()
-                top = pipe.top_world()
-                robot = res.robot_pose or frame.base_pose  # the pipeline's localization
-                motion = ex.act(robot, res.behavior, top.objects if top else ())
-                plan_s = time.perf_counter() - w0
-                metrics.on_step(res)
-                rec.cycles += 1
-                tp = sim.true_pose
-                traj.append((tp.translation[0], tp.translation[1], now_s()))
-                if logger is not None:
-                    logger.log_step(now_s(), frame, res, hypotheses=res.hypotheses, plan=motion.path, robot_pose=robot)
-                    b = res.behavior
-                    key = (b.type, b.target, b.goal and tuple(round(v, 1) for v in b.goal[:2]), motion.status) if b else None
-                    if key != last_logged:
-                        last_logged = key
-                        if b is not None:
-                            logger.log_text(now_s(), f"{motion.status}: {b.type}({b.target_class} {b.target}"
-                                            f"{'?' if b.target_is_predicted else ''}) p={b.probability:.2f} goal "
-                                            f"({b.goal[0]:.1f}, {b.goal[1]:.1f})")
-                wait(res.timings_s.get("cycle", 0.0) + plan_s)
-                advance(1, status=motion.status)
-                if motion.status == "arrived" and res.behavior is not None and not _confirmed(res, frame, robot, pipe.best):
-                    # At the goal of a seen target that this frame does not show: look again before the
-                    # arm goes; after a few tries the place is discounted and the search goes on.
-                    unconfirmed += 1
-                    if unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
-                        pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2])
-                        unconfirmed = 0
-                        if logger is not None:
-                            logger.log_text(now_s(), f"{pipe.best.target.class_name} at ({pipe.best.target.position[0]:.1f}, "
-                                            f"{pipe.best.target.position[1]:.1f}) not confirmed from its goal", level="WARN")
-                    motion = replace(motion, status="confirming",
-                                     commands=motion.commands + tuple(ex.controller.turn(robot.yaw + _turned_by(motion), robot.yaw + _turned_by(motion) + LOOK_RAD[unconfirmed % 3])))
-                elif motion.status == "arrived" and res.behavior is not None:
-                    b = res.behavior
-                    obj = pipe.best.target if pipe.best is not None else None
-                    # where the mapped target truly is, with the odometry error of this frame (before moving)
-                    mapped_true = _truth_of(sim, robot, obj) if obj is not None else None
-                    for c in motion.commands:  # the final turn to face the target
-                        sim.advance(c.v_mps, c.w_radps, c.dt_s)
-                    arm = ARM_S.get(b.type, 0.0)
-                    tp = sim.true_pose
-                    truth = by_id.get(task.target)
-                    reach_d = math.hypot(truth.position[0] - tp.translation[0], truth.position[1] - tp.translation[1]) if truth else 0.0
-                    if arm > 0:
-                        arm += max(0.0, reach_d - GRASP_DISTANCE_M) / APPROACH_SPEED_MPS
-                    wait(arm)
-                    rec.arm_s = arm
-                    rec.chosen_target = b.target
-                    ok = obj is not None and truth is not None and b.type == task.behavior
-                    if obj is not None and truth is not None:
-                        tx, ty = mapped_true
-                        rec.error_m = math.hypot(tx - truth.position[0], ty - truth.position[1])
-                        ok = ok and rec.error_m <= TARGET_TOLERANCE_M and obj.class_name == truth.class_name
-                        if arm > 0:
-                            dx, dy = truth.position[0] - tp.translation[0], truth.position[1] - tp.translation[1]
-                            bearing = math.atan2(dy, dx) - tp.yaw
-                            bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
-                            ok = ok and reach_d <= MAX_APPROACH_M and abs(bearing) < math.radians(45)
-                    rec.success = bool(ok)
-                    rec.time_s = now_s() - rec.start_s
-                    if logger is not None:
-                        logger.log_text(now_s(), f"task {k + 1} {'done' if ok else 'FAILED'}: {b.type} {b.target_class} "
-                                        f"in {rec.time_s:.1f} s (target error {rec.error_m if rec.error_m is not None else float('nan'):.2f} m)",
-                                        level="INFO" if ok else "WARN")
-                    break
-                if res.behavior is not None and ((motion.status == "looking" and ex.looks >= MAX_LOOKS) or motion.status == "blocked"):
-                    cand = pipe.best
-                    if cand is not None:
-                        vp = robot.translation[:2] if motion.status == "looking" else res.behavior.goal[:2]
-                        pipe.mark_looked(cand.target.position[:2], vp)
-                        if logger is not None:
-                            logger.log_text(now_s(), f"looked at {cand.target.class_name}? at ({cand.target.position[0]:.1f}, "
-                                            f"{cand.target.position[1]:.1f}) for {ex.looks} cycles: not there", level="WARN")
-                    ex.reset_target()
-                for c in motion.commands:
-                    sim.advance(c.v_mps, c.w_radps, c.dt_s)
-                    metrics.motion_s += c.dt_s
-                    metrics.distance_m += abs(c.v_mps) * c.dt_s
-            else:
-                rec.success = False  # ran out of cycles
-                if logger is not None:
-                    logger.log_text(now_s(), f"task {k + 1} FAILED: no target reached in {config.max_cycles} cycles", level="WARN")
-    pipe.close()
-    entry = {
-        "mode": config.mode,
-        "source": {"kind": "closed_loop", "world": world.name, "dataset": None},
-        "config": config.to_dict(),
-        "table1": metrics.table1(),
-        "tasks": [t.to_dict() for t in metrics.tasks],
-        "stages": pipe.timer.summary(),
-        "counts": {"cycles": metrics.frames, "motion_s": metrics.motion_s, "distance_m": metrics.distance_m,
-                   "behavior_worlds": metrics.behavior_worlds, "sim_time_s": now_s()},
-        "detectors": [list(i.detectors) for i in pipe.instructions],
-    }
-    return ClosedLoopRun(config.mode, world.name, metrics, entry, traj)
+    ep = _Episode(world, config, sim, pipe, clock or clock_for(config.compute), logger, quiet)
+    try:
+        for k, task in enumerate(list(tasks) if tasks is not None else protocol(world)):
+            ep.run_task(k, task)
+    finally:
+        pipe.close()
+    return ClosedLoopRun(config.mode, world.name, ep.metrics, ep.entry(), ep.trajectory, ep.cycles, ep.reanalyses)

@@ -67,11 +67,14 @@ class RunMetrics:
     motion_s: float = 0.0
     distance_m: float = 0.0
 
-    def on_step(self, result: StepResult) -> None:
+    def on_step(self, result: StepResult, cycle_s: float | None = None) -> None:
+        """Count one step; ``cycle_s`` is what the source's clock charged for it (default: its wall time)."""
         self.frames += 1
         self.behavior_s += float(result.timings_s.get("behavior", 0.0))
         self.behavior_worlds += result.worlds
-        self.cycle_s.append(float(result.timings_s.get("cycle", sum(result.timings_s.values()))))
+        if cycle_s is None:
+            cycle_s = float(result.timings_s.get("cycle", sum(result.timings_s.values())))
+        self.cycle_s.append(float(cycle_s))
         self.detected_objects = result.detected_objects
 
     def table1(self) -> dict[str, Any]:
