@@ -1,0 +1,192 @@
+"""Two (or three) OS processes on 127.0.0.1 over real Zenoh: the robot (the simulator) and the pipeline.
+
+``--rate`` above 1 keeps them short. The long fault scenarios are marked slow."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+from pathlib import Path
+
+import pytest
+
+from toolkit.live.transport import free_port
+
+ROOT = Path(__file__).resolve().parents[2]
+TASK2 = "pick up the crackers box inside the box"
+
+
+def log_of(p) -> str:
+    return Path(p.log_path).read_text()
+
+INJECT = r"""
+import sys, time
+import numpy as np
+from toolkit.live.codec import Codec
+from toolkit.live.transport import ZenohTransport
+from toolkit.sim import camera as cam
+c = Codec(); M = c.msgs
+t = ZenohTransport(connect=[sys.argv[1]])
+rng = np.random.default_rng(1)
+img = M.image(2_100_000_000_000_000_000, cam.OPTICAL_FRAME, np.zeros((240, 320, 3), np.uint8), "rgb8", "x")
+future = c.encode(img, "sensor_msgs/msg/Image")
+twist = c.encode(c.twist(0.5, 0.0), "geometry_msgs/msg/Twist")
+end = time.monotonic() + float(sys.argv[2])
+n = 0
+while time.monotonic() < end:
+    t.publish("/camera/color/image_raw", b"\x00\x01\x00\x00" + rng.integers(0, 255, 200, dtype=np.uint8).tobytes())
+    t.publish("/odometry/filtered", future[:40])        # truncated CDR
+    t.publish("/scan", twist)                           # a Twist where a LaserScan belongs
+    t.publish("/camera/color/image_raw", future)        # stamped decades ahead
+    t.publish("/cmd_vel", b"\x09\x09garbage")           # the robot counts this one
+    n += 1
+    time.sleep(0.25)
+print("injected", n, flush=True)
+t.close()
+"""
+
+
+def _aptk(args, timeout):
+    return subprocess.run([sys.executable, "-m", "toolkit", *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+
+
+def _live_task2(procs, tmp_path, *, inject: bool) -> tuple[dict, str]:
+    """The indoor world's second task, live in AP mode, recorded; returns the run's JSON and its output."""
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    robot = procs.robot(port, rate=2.0, camera_hz=5.0)
+    inj = procs.python(INJECT, "inject", ep, "30") if inject else None
+    rec, js = tmp_path / "run.mcap", tmp_path / "run.json"
+    run = procs.aptk(["live", "run", "--connect", ep, "--mode", "ap", "--instruction", TASK2, "--max-tasks", "1",
+                      "--record", str(rec), "--json", str(js), "--timeout", "150"], "pipeline")
+    rc = run.wait(200)
+    out = log_of(run)
+    assert rc == 0, out
+    if inj is not None:
+        inj.kill()
+    robot.send_signal(signal.SIGINT)
+    assert robot.wait(30) == 130, log_of(robot)
+    e = json.loads(js.read_text())
+    assert e["tasks"] and e["tasks"][0]["success"] is True, out + json.dumps(e["events"])
+    assert e["grasped"] == ["crackers_1"], out  # the robot's arm grasped the task's true target
+    assert e["counts"]["cycles"] >= 3 and e["counts"]["latency_p50_s"] is not None
+    assert rec.is_file() and not list(tmp_path.glob(".run.mcap*")), "no recording, or a temporary one left behind"
+    return e, log_of(robot)
+
+
+def test_second_task_completes_live_in_ap_with_a_corrupting_third_publisher(procs, tmp_path):
+    e, robot_out = _live_task2(procs, tmp_path, inject=True)
+    bad = e["counts"]["bad_messages"]
+    assert any(k.startswith("corrupt_cdr /camera/color/image_raw") for k in bad), bad
+    assert any(k.startswith("corrupt_cdr /odometry/filtered") for k in bad), bad
+    assert any(k.startswith("future /camera/color/image_raw") for k in bad), bad
+    assert "bad_header" in robot_out, robot_out  # the robot counted the garbage /cmd_vel and went on
+
+
+@pytest.mark.slow
+def test_the_recording_ingests_and_steps_again_to_the_same_run(procs, tmp_path):
+    _live_task2(procs, tmp_path, inject=False)
+    rec = tmp_path / "run.mcap"
+    r = _aptk(["ingest", str(rec), "--out", str(tmp_path / "ds"), "--quiet"], 120)
+    assert r.returncode == 0, r.stderr
+    r = _aptk(["live", "check", str(rec), "--quiet"], 180)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "same detections, map and decisions as the live run" in r.stdout, r.stdout
+    r = _aptk(["replay", str(tmp_path / "ds"), "--mode", "ap", "--quiet", "--limit", "40"], 180)
+    assert r.returncode == 0, r.stderr
+    assert "AP:" in r.stdout
+
+
+COMMANDER = r"""
+import sys, time
+from toolkit.live.codec import Codec
+from toolkit.live.transport import ZenohTransport
+c = Codec()
+t = ZenohTransport(connect=[sys.argv[1]])
+msg = c.encode(c.twist(0.0, 0.5), "geometry_msgs/msg/Twist")
+print("commanding", flush=True)
+while True:
+    t.publish("/cmd_vel", msg)
+    time.sleep(0.05)
+"""
+
+
+def test_deadman_stops_the_base_when_its_commander_is_killed_and_the_estop_latches(procs, observer_factory):
+    from toolkit.live.codec import Codec
+
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    procs.robot(port, rate=1.0, camera_hz=1.0)
+    obs = observer_factory(port)
+    cmd = procs.python(COMMANDER, "commander", ep)
+    obs.wait_for(lambda o: o.odom and o.odom[-1][2] > 0.45, 40, "the base turning at 0.5 rad/s")
+    cmd.kill()  # SIGKILL: no last word, only the deadman can stop the base
+    cmd.wait(10)
+    t_kill = time.monotonic()
+    obs.wait_for(lambda o: o.odom and o.odom[-1][2] == 0.0, 5, "the deadman stop")
+    assert time.monotonic() - t_kill < 2.0  # deadman 0.5 s + delivery
+    n = len(obs.odom)
+    time.sleep(0.5)
+    assert all(w == 0.0 for _s, _v, w in obs.odom[n:])
+
+    # e-stop: latched until released, whatever /cmd_vel says
+    c = Codec()
+    cmd = procs.python(COMMANDER, "commander2", ep)
+    obs.wait_for(lambda o: o.odom and o.odom[-1][2] > 0.45, 20, "turning again")
+    obs.t.publish("/e_stop", c.encode(c.boolean(True), "std_msgs/msg/Bool"))
+    obs.wait_for(lambda o: o.odom and o.odom[-1][2] == 0.0, 5, "the e-stop")
+    time.sleep(1.0)
+    assert obs.odom[-1][2] == 0.0  # still stopped: the commander keeps sending
+    obs.t.publish("/e_stop", c.encode(c.boolean(False), "std_msgs/msg/Bool"))
+    obs.wait_for(lambda o: o.odom and o.odom[-1][2] > 0.45, 5, "moving after the release")
+    cmd.kill()
+
+
+@pytest.mark.slow
+def test_stale_odometry_stops_the_robot_and_sigint_closes_the_recording(procs, observer_factory, tmp_path):
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    # odometry (and its /tf) stops for 3 simulated seconds, 4 s after the pipeline began commanding
+    procs.robot(port, rate=2.0, camera_hz=5.0, extra=["--fault", "odometry:4:3"])
+    obs = observer_factory(port)
+    rec = tmp_path / "run.mcap"
+    run = procs.aptk(["live", "run", "--connect", ep, "--instruction", TASK2, "--record", str(rec)], "pipeline")
+    held = obs.wait_for(lambda o: [s for _t, s in o.status if s.get("held") == "stale odometry"], 120, "a stale-odometry hold")
+    t_held = time.monotonic()
+    time.sleep(0.3)
+    # while held, every command is zero (the first few ramp down from the last one)
+    with obs.lock:
+        late = [(v, w) for t, v, w in obs.cmds if t > t_held + 0.2]
+    assert late and all(v == 0.0 and w == 0.0 for v, w in late[:10]), late[:10]
+    obs.wait_for(lambda o: [s for _t, s in o.status if (s.get("task_result") or {}).get("success")], 150, "the task done")
+    assert held[0]["state"] in ("stale odometry", "running")
+    run.send_signal(signal.SIGINT)
+    assert run.wait(60) == 130, log_of(run)
+    assert rec.is_file() and not list(tmp_path.glob(".run.mcap*"))
+    r = _aptk(["ingest", str(rec), "--out", str(tmp_path / "ds"), "--quiet"], 120)
+    assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.slow
+def test_robot_killed_and_restarted_mid_task_the_pipeline_keeps_its_map_and_finishes(procs, observer_factory, tmp_path):
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    state = tmp_path / "robot-state.json"
+    robot = procs.robot(port, rate=2.0, camera_hz=5.0, extra=["--state", str(state)])
+    obs = observer_factory(port)
+    run = procs.aptk(["live", "run", "--connect", ep, "--instruction", TASK2, "--max-tasks", "1",
+                      "--json", str(tmp_path / "run.json"), "--timeout", "240"], "pipeline")
+    obs.wait_for(lambda o: [s for _t, s in o.status if s.get("cycles", 0) >= 3], 150, "three cycles")
+    robot.kill()
+    robot.wait(10)
+    time.sleep(2.0)
+    robot = procs.robot(port, rate=2.0, camera_hz=5.0, extra=["--state", str(state)], name="robot2")
+    assert run.wait(240) == 0, log_of(run)
+    e = json.loads((tmp_path / "run.json").read_text())
+    assert e["tasks"][0]["success"] is True, log_of(run)
+    assert any(ev in ("disconnected", "stale odometry", "stale camera") for ev in e["events"]), e["events"]
+    assert e["grasped"] == ["crackers_1"]

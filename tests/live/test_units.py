@@ -1,0 +1,133 @@
+"""Unit tests of the live pieces that need no second process: keys, CDR, frame assembly, limits."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from toolkit.errors import ConfigError
+from toolkit.live.codec import Codec, Undecodable
+from toolkit.live.frames import Latest
+from toolkit.live.safety import Limits, clamp
+from toolkit.live.topics import key_of
+from toolkit.live.transport import check_endpoint
+from toolkit.sim import camera as cam
+from toolkit.sim.messages_ros import CAMERA_INFO, IMAGE, ODOMETRY, SCAN, TF
+from toolkit.sim.record import TOPIC_DEPTH, TOPIC_INFO, TOPIC_ODOM, TOPIC_RGB, TOPIC_SCAN, TOPIC_TF, TOPIC_TF_STATIC
+from toolkit.live.topics import CLOCK, TOPIC_CLOCK, TWIST
+from toolkit.messages import LaserScan
+from toolkit.transforms import Transform
+
+T0 = 1_600_000_000_000_000_000
+MS = 1_000_000
+
+
+def test_keys_follow_the_bridge_layout():
+    assert key_of("/camera/color/image_raw") == "camera/color/image_raw"
+    assert key_of("/cmd_vel", "/husky1") == "husky1/cmd_vel"
+    assert key_of("/cmd_vel", "husky1/") == "husky1/cmd_vel"
+    with pytest.raises(ConfigError):
+        key_of("cmd_vel")
+    with pytest.raises(ConfigError):
+        key_of("/cmd_vel", "/a*")
+    assert check_endpoint("tcp/127.0.0.1:7447", "--listen") == "tcp/127.0.0.1:7447"
+    with pytest.raises(ConfigError, match="--connect"):
+        check_endpoint("127.0.0.1:7447", "--connect")
+
+
+def test_cdr_round_trip_and_damage_is_counted_by_reason():
+    c = Codec()
+    data = c.encode(c.twist(0.4, -0.2), TWIST)
+    assert data[:4] == b"\x00\x01\x00\x00"  # CDR little endian encapsulation, as DDS sends it
+    m = c.decode(data, TWIST)
+    assert (m.linear.x, m.angular.z) == (0.4, -0.2)
+    with pytest.raises(Undecodable) as e:
+        c.decode(data[:20], TWIST)
+    assert e.value.reason == "corrupt_cdr"
+    with pytest.raises(Undecodable) as e:
+        c.decode(b"\x07\x07" + data[2:], TWIST)
+    assert e.value.reason == "bad_header"
+    with pytest.raises(Undecodable) as e:
+        c.decode(data, "nosuch_msgs/msg/Thing")
+    assert e.value.reason == "unknown_type"
+
+
+def _feed_frame(L: Latest, c: Codec, t: int, base: Transform, rgb: np.ndarray, depth_mm: np.ndarray) -> None:
+    M = c.msgs
+    put = L.on_message
+    put(TOPIC_CLOCK, c.encode(c.clock(t), CLOCK))
+    put(TOPIC_TF_STATIC, c.encode(M.tf([(t, p, ch, tf) for p, ch, tf in cam.static_tf_chain()]), TF))
+    put(TOPIC_TF, c.encode(M.tf([(t, "map", "odom", Transform()), (t, "odom", "base_link", base)]), TF))
+    put(TOPIC_INFO, c.encode(M.camera_info(t, cam.OPTICAL_FRAME, cam.default_intrinsics(32, 24)), CAMERA_INFO))
+    put(TOPIC_DEPTH, c.encode(M.image(t, cam.OPTICAL_FRAME, depth_mm, "16UC1", TOPIC_DEPTH), IMAGE))
+    put(TOPIC_RGB, c.encode(M.image(t, cam.OPTICAL_FRAME, rgb, "rgb8", TOPIC_RGB), IMAGE))
+
+
+def test_newest_frame_wins_with_its_partners_and_bad_input_is_skipped():
+    c, M = Codec(), Codec().msgs
+    L = Latest(c)
+    rng = np.random.default_rng(0)
+    rgb = rng.integers(0, 255, (24, 32, 3), dtype=np.uint8)
+    depth = rng.integers(0, 5000, (24, 32), dtype=np.uint16)
+    base = Transform.from_xy_yaw(1.0, 2.0, 0.5)
+    scan = LaserScan(T0 - 20 * MS, -1.0, 0.5, 0.1, 30.0, np.ones(5, np.float32))
+    L.on_message(TOPIC_SCAN, c.encode(M.scan(scan, cam.LASER_FRAME, 0.025), SCAN))
+    L.on_message(TOPIC_ODOM, c.encode(M.odometry(T0 - 15 * MS, base, 0.0, 0.0), ODOMETRY))
+    _feed_frame(L, c, T0, base, rgb, depth)
+    assert L.take() is None  # odometry and a scan after the image's stamp are not there yet
+    L.on_message(TOPIC_ODOM, c.encode(M.odometry(T0 + 5 * MS, base, 0.0, 0.0), ODOMETRY))
+    scan = LaserScan(T0 + 3 * MS, -1.0, 0.5, 0.1, 30.0, np.ones(5, np.float32))
+    L.on_message(TOPIC_SCAN, c.encode(M.scan(scan, cam.LASER_FRAME, 0.025), SCAN))
+    L.on_message(TOPIC_TF, c.encode(M.tf([(T0 + 5 * MS, "map", "odom", Transform()), (T0 + 5 * MS, "odom", "base_link", base)]), TF))
+    f = L.take()
+    assert f is not None and f.stamp_ns == T0
+    assert np.array_equal(f.rgb, rgb)
+    assert np.allclose(f.depth, depth.astype(np.float32) * np.float32(0.001))
+    want = base @ cam.camera_in_base()
+    assert np.allclose(f.camera_pose.as_pose7(), want.as_pose7(), atol=1e-9)
+    assert f.odom_pose is not None and f.scan is not None and f.scan.stamp_ns == T0 + 3 * MS
+    assert np.allclose(f.scan.sensor_pose.translation, cam.laser_in_base().translation)
+    assert L.take() is None  # taken: the same image is never stepped twice
+
+    # two images before the pipeline looks: the older one is dropped, the newer one taken
+    for k in (1, 2):
+        _feed_frame(L, c, T0 + k * 100 * MS, base, rgb, depth)
+    assert L.counters.dropped_frames == 1
+    # bad input: counted by reason and topic, nothing raised, nothing kept
+    good = c.encode(M.image(T0, cam.OPTICAL_FRAME, rgb, "rgb8", TOPIC_RGB), IMAGE)
+    L.on_message(TOPIC_RGB, good[: len(good) // 2])  # truncated
+    L.on_message(TOPIC_RGB, b"\x00\x01\x00\x00" + bytes(rng.integers(0, 255, 64, dtype=np.uint8)))  # garbage
+    L.on_message(TOPIC_RGB, c.encode(c.twist(1, 1), TWIST))  # another type on the image topic
+    L.on_message(TOPIC_RGB, c.encode(M.image(T0 + 60_000 * MS, cam.OPTICAL_FRAME, rgb, "rgb8", TOPIC_RGB), IMAGE))  # future
+    L.on_message(TOPIC_RGB, c.encode(M.image(T0 + 50 * MS, cam.OPTICAL_FRAME, rgb, "rgb8", TOPIC_RGB), IMAGE))  # out of order
+    bad = L.counters.bad
+    assert bad.get("corrupt_cdr /camera/color/image_raw", 0) >= 2
+    assert bad.get("future /camera/color/image_raw") == 1
+    assert bad.get("out_of_order /camera/color/image_raw") == 1
+    assert L.rgb[0] == T0 + 200 * MS
+    # the clock going back (a robot restarted without its state): counted, buffers cleared
+    L.on_message(TOPIC_CLOCK, c.encode(c.clock(T0 - 10_000 * MS), CLOCK))
+    assert bad.get("clock_jump") == 1 and L.rgb is None
+
+
+def test_commands_are_clamped_and_ramped():
+    lim = Limits()
+    v, w = clamp(5.0, -9.0, (0.0, 0.0), 10.0, lim)
+    assert (v, w) == (lim.v_max, -lim.w_max)
+    v, w = clamp(0.5, 1.0, (0.0, 0.0), 0.05, lim)
+    assert math.isclose(v, lim.a_max * 0.05) and math.isclose(w, lim.alpha_max * 0.05)
+    v, w = clamp(-0.5, 0.0, (0.5, 0.0), 0.05, lim)
+    assert math.isclose(v, 0.5 - lim.a_max * 0.05)
+
+
+def test_world_payload_round_trips():
+    from toolkit.live.node import world_from_json
+    from toolkit.sim.record import world_payload
+    from toolkit.sim.world import load_world
+
+    w = load_world("indoor-controlled")
+    got = world_from_json(json.dumps(world_payload(w)))
+    assert got.bounds == w.bounds and len(got.objects) == len(w.objects)

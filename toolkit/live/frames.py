@@ -1,0 +1,316 @@
+"""The newest synchronized frame from the latest messages: newest wins, nothing queues up.
+
+Every message is decoded in the transport's thread as it arrives (``Codec.decode``) and kept in a
+small bounded buffer per topic: TF samples and odometry for a few seconds, the last few scans and
+depth images, the one newest RGB image. ``take(after_ns)`` builds a ``Frame`` from the newest RGB
+image stamped after ``after_ns`` whose depth, TF and camera_info are there, exactly as the ingest
+builds a dataset frame (``ingest.sync`` TF buffer and interpolation, ``ingest.convert`` checks,
+``dataset.reader`` pixel decoding), so a recording replays to the same frames. An RGB image that is
+replaced before the pipeline took it is a dropped frame (counted).
+
+Bad input is counted and skipped, never raised: undecodable CDR (by reason), a stamp more than
+``FUTURE_NS`` ahead of the robot clock ("future"), an image older than the newest one ("out_of_order"),
+and a clock that goes back by more than ``CLOCK_JUMP_NS`` ("clock_jump": the buffers are cleared,
+the robot restarted without its state).
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..dataset.reader import decode_color, decode_depth
+from ..ingest.convert import Malformed, camera_info_row, image_job, odometry_row, scan_row, stamp_ns, tf_rows
+from ..ingest.sync import SyncPolicy, TfBuffer, sample
+from ..messages import CameraIntrinsics, Frame, LaserScan
+from ..sim.messages_ros import CAMERA_INFO, IMAGE, ODOMETRY, SCAN, STRING, TF
+from ..sim.record import TOPIC_DEPTH, TOPIC_INFO, TOPIC_INSTRUCTION, TOPIC_ODOM, TOPIC_RGB, TOPIC_SCAN, TOPIC_TF, \
+    TOPIC_TF_STATIC, TOPIC_WORLD
+from ..transforms import Transform
+from .codec import Codec, Undecodable
+from .topics import BOOL, CLOCK, TOPIC_CLOCK, TOPIC_ESTOP
+
+POLICY = SyncPolicy()
+FUTURE_NS = 2_000_000_000
+CLOCK_JUMP_NS = 1_000_000_000
+TF_KEEP_NS = 5_000_000_000
+SUBSCRIBED = {TOPIC_CLOCK: CLOCK, TOPIC_RGB: IMAGE, TOPIC_DEPTH: IMAGE, TOPIC_INFO: CAMERA_INFO, TOPIC_ODOM: ODOMETRY,
+              TOPIC_SCAN: SCAN, TOPIC_TF: TF, TOPIC_TF_STATIC: TF, TOPIC_WORLD: STRING, TOPIC_INSTRUCTION: STRING,
+              TOPIC_ESTOP: BOOL}
+
+
+@dataclass
+class Counters:
+    received: dict[str, int] = field(default_factory=dict)
+    bad: dict[str, int] = field(default_factory=dict)  # reason -> count
+    dropped_frames: int = 0
+
+    def bad_total(self) -> int:
+        return sum(self.bad.values())
+
+
+class Latest:
+    """What the pipeline knows of the robot now. Thread-safe; ``on_message`` is the transport callback."""
+
+    def __init__(self, codec: Codec | None = None, *, on_raw=None) -> None:
+        self.codec = codec or Codec()
+        self.on_raw = on_raw  # (topic, msgtype, data, msg) of every message that decoded: the recorder
+        self.lock = threading.Condition()
+        self.counters = Counters()
+        self.clock_ns: int | None = None
+        self._clock_wall = 0.0
+        self._rate = 1.0
+        self._rate_ref: tuple[int, float] | None = None
+        self.tf: dict[str, tuple[str, deque]] = {}
+        self.tf_static: dict[str, tuple[str, list[float]]] = {}
+        self.odom: deque = deque(maxlen=250)
+        self.scans: deque = deque(maxlen=8)
+        self.depths: deque = deque(maxlen=6)
+        self.info = None
+        self.rgb: tuple[int, object] | None = None
+        self.rgb_taken = True
+        self.rgb_seq = 0
+        self.camera_ns: int | None = None  # newest image stamp
+        self.odom_ns: int | None = None
+        self.world: str | None = None
+        self.instructions: deque = deque(maxlen=16)
+        self.estop = False
+        self.last_wall: float | None = None  # when anything last arrived from the robot
+        self._topic = ""  # the topic being stored (for the counters' keys)
+
+    # -- counters -------------------------------------------------------------------------------------
+    def _count(self, table: dict[str, int], key: str) -> None:
+        table[key] = table.get(key, 0) + 1
+
+    def bad(self, reason: str) -> None:
+        with self.lock:
+            self._count(self.counters.bad, reason)
+
+    # -- the robot clock ------------------------------------------------------------------------------
+    def now_ns(self) -> int | None:
+        """The robot clock now: the newest /clock, run on at the rate it has been advancing; None
+        before any /clock (a robot without simulated time is on the wall clock: ``_now_locked``)."""
+        with self.lock:
+            return None if self.clock_ns is None else self._now_locked()
+
+    def _now_locked(self) -> int:
+        if self.clock_ns is None:
+            return time.time_ns()
+        return self.clock_ns + int((time.monotonic() - self._clock_wall) * self._rate * 1e9)
+
+    @property
+    def rate(self) -> float:
+        return self._rate
+
+    def _on_clock(self, ns: int) -> None:
+        wall = time.monotonic()
+        if self.clock_ns is not None and ns < self.clock_ns - CLOCK_JUMP_NS:
+            self._count(self.counters.bad, "clock_jump")
+            self._reset_streams()
+        self.clock_ns, self._clock_wall = ns, wall
+        if self._rate_ref is None or ns < self._rate_ref[0]:
+            self._rate_ref = (ns, wall)
+        elif wall - self._rate_ref[1] >= 1.0:
+            r = (ns - self._rate_ref[0]) / 1e9 / (wall - self._rate_ref[1])
+            if r > 0:
+                self._rate = r
+            self._rate_ref = (ns, wall)
+
+    def _reset_streams(self) -> None:
+        self.tf.clear()
+        self.odom.clear()
+        self.scans.clear()
+        self.depths.clear()
+        self.rgb, self.rgb_taken, self.camera_ns, self.odom_ns = None, True, None, None
+        self._rate_ref = None
+
+    # -- messages -------------------------------------------------------------------------------------
+    def on_message(self, topic: str, data: bytes) -> None:
+        msgtype = SUBSCRIBED.get(topic)
+        if msgtype is None:
+            return self.bad("unknown_topic")
+        try:
+            msg = self.codec.decode(data, msgtype)
+        except Undecodable as e:
+            return self.bad(f"{e.reason} {topic}")
+        try:
+            with self.lock:
+                self._topic = topic
+                ok = self._store(topic, msgtype, msg)
+                self._count(self.counters.received, topic)
+                if ok:
+                    self.last_wall = time.monotonic()
+                self.lock.notify_all()
+        except Malformed as e:
+            return self.bad(f"{e.reason} {topic}")
+        except (AttributeError, TypeError, ValueError, IndexError) as e:  # a message of the right type with odd content
+            return self.bad(f"bad_{type(e).__name__.lower()} {topic}")
+        if ok and self.on_raw is not None:
+            self.on_raw(topic, msgtype, data, msg)
+
+    def _fresh(self, stamp: int) -> bool:
+        if stamp > self._now_locked() + FUTURE_NS:
+            self._count(self.counters.bad, f"future {self._topic}")
+            return False
+        return True
+
+    def _store(self, topic: str, msgtype: str, msg) -> bool:
+        if topic == TOPIC_CLOCK:
+            self._on_clock(int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec))
+            return True
+        if topic in (TOPIC_TF, TOPIC_TF_STATIC):
+            rows = tf_rows(msg, topic == TOPIC_TF_STATIC)
+            for r in rows:
+                if r["is_static"]:
+                    self.tf_static[r["child_frame_id"]] = (r["frame_id"], r["transform"])
+                elif self._fresh(r["header_stamp_ns"]):
+                    par, buf = self.tf.setdefault(r["child_frame_id"], (r["frame_id"], deque(maxlen=400)))
+                    if buf and r["header_stamp_ns"] <= buf[-1][0]:
+                        continue  # a repeated stamp (camera and odometry ticks share some)
+                    buf.append((r["header_stamp_ns"], r["transform"]))
+                    while buf and buf[-1][0] - buf[0][0] > TF_KEEP_NS:
+                        buf.popleft()
+            return True
+        if topic == TOPIC_ODOM:
+            st = stamp_ns(msg.header)
+            if not self._fresh(st):
+                return False
+            if self.odom and st <= self.odom[-1][0]:
+                self._count(self.counters.bad, f"out_of_order {topic}")
+                return False
+            self.odom.append((st, odometry_row(msg)["pose"]))
+            self.odom_ns = st
+            return True
+        if topic == TOPIC_SCAN:
+            st = stamp_ns(msg.header)
+            if not self._fresh(st):
+                return False
+            self.scans.append((st, str(msg.header.frame_id).lstrip("/"), scan_row(msg)))
+            return True
+        if topic == TOPIC_INFO:
+            self.info = camera_info_row(msg)
+            return True
+        if topic == TOPIC_DEPTH:
+            st = stamp_ns(msg.header)
+            if not self._fresh(st):
+                return False
+            self.depths.append((st, image_job(msg, "depth")))
+            return True
+        if topic == TOPIC_RGB:
+            st = stamp_ns(msg.header)
+            if not self._fresh(st):
+                return False
+            if self.rgb is not None and st <= self.rgb[0]:
+                self._count(self.counters.bad, f"out_of_order {topic}")
+                return False
+            job = image_job(msg, "rgb")
+            job["frame_id"] = str(msg.header.frame_id).lstrip("/")
+            if not self.rgb_taken:
+                self.counters.dropped_frames += 1
+            self.rgb, self.rgb_taken, self.camera_ns = (st, job), False, st
+            self.rgb_seq += 1
+            return True
+        if topic == TOPIC_WORLD:
+            json.loads(msg.data)  # a world that does not parse is counted, not kept
+            self.world = str(msg.data)
+            return True
+        if topic == TOPIC_INSTRUCTION:
+            if str(msg.data).strip():
+                self.instructions.append(str(msg.data).strip())
+            return True
+        if topic == TOPIC_ESTOP:
+            self.estop = bool(msg.data)
+            return True
+        return False
+
+    # -- frames ---------------------------------------------------------------------------------------
+    def wait(self, timeout_s: float) -> None:
+        with self.lock:
+            self.lock.wait(timeout_s)
+
+    def take(self, after_ns: int = -1) -> Frame | None:
+        """The newest RGB frame stamped after ``after_ns`` with all its partners, or None (yet)."""
+        with self.lock:
+            if self.rgb is None or self.rgb_taken or self.rgb[0] <= after_ns or self.info is None:
+                return None
+            t, job = self.rgb
+            depth = min(self.depths, key=lambda d: abs(d[0] - t), default=None)
+            if depth is None or abs(depth[0] - t) > POLICY.max_depth_skew_ns:
+                return None
+            buf = self._tf_buffer()
+            frame_id = job["frame_id"]
+            root = buf.root_of(frame_id)
+            tt = np.array([t], np.int64)
+            cam = buf.lookup(root, frame_id, tt) if root != frame_id else None
+            base = buf.lookup(root, "base_link", tt)
+            if cam is None or base is None or cam[1][0] > POLICY.max_pose_skew_ns or not self._tf_covers(buf, frame_id, root, t):
+                return None
+            # the partners the ingest would pick from the whole log are known only once a later sample is here
+            if (self.odom and self.odom[-1][0] < t) or (self.scans and self.scans[-1][0] < t and
+                                                        t - self.scans[-1][0] <= POLICY.max_scan_skew_ns):
+                return None
+            odom = None
+            if self.odom:
+                st = np.array([o[0] for o in self.odom], np.int64)
+                poses = np.array([o[1] for o in self.odom], np.float64)
+                p, skew = sample(st, poses, tt, POLICY.interpolate)
+                if skew[0] <= POLICY.max_pose_skew_ns:
+                    odom = Transform.from_pose7(p[0])
+            scan = self._scan_at(t, buf)
+            info = self.info
+            self.rgb_taken = True
+            seq = self.rgb_seq
+        intr = CameraIntrinsics(int(info["width"]), int(info["height"]), info["k"][0], info["k"][4], info["k"][2], info["k"][5])
+        rgb = decode_color({"format": "raw", "encoding": job["encoding"], "width": job["width"], "height": job["height"],
+                            "step": job["step"], "data": job["data"]})
+        d = depth[1]
+        dep = decode_depth({"format": "raw", "encoding": d["encoding"], "width": d["width"], "height": d["height"],
+                            "step": d["step"], "data": d["data"], "depth_scale": 1.0 if d["encoding"] == "32FC1" else 0.001})
+        return Frame(stamp_ns=int(t), intrinsics=intr, camera_pose=Transform.from_pose7(cam[0][0]),
+                     base_pose=Transform.from_pose7(base[0][0]), rgb_source=rgb, depth_source=dep, scan=scan,
+                     index=seq, odom_pose=odom)
+
+    def _tf_buffer(self) -> TfBuffer:
+        child, parent, stamps, poses, static = [], [], [], [], []
+        for c, (p, pose) in self.tf_static.items():
+            child.append(c), parent.append(p), stamps.append(0), poses.append(pose), static.append(True)
+        for c, (p, buf) in self.tf.items():
+            for st, pose in buf:
+                child.append(c), parent.append(p), stamps.append(st), poses.append(pose), static.append(False)
+        return TfBuffer(child, parent, np.asarray(stamps, np.int64), np.asarray(poses, np.float64).reshape(-1, 7),
+                        np.asarray(static, bool))
+
+    def _tf_covers(self, buf: TfBuffer, frame: str, root: str, t: int) -> bool:
+        """Every moving edge on the chain has a sample at or after ``t`` (so the pose is interpolated,
+        as the ingest does with the whole log, not held from an older sample)."""
+        for c in buf.chain(frame, root)[:-1]:
+            _par, is_static, st, _ps = buf.edges[c]
+            if not is_static and st[-1] < t:
+                return False
+        return True
+
+    def _scan_at(self, t: int, buf: TfBuffer) -> LaserScan | None:
+        near = min(self.scans, key=lambda s: abs(s[0] - t), default=None)
+        if near is None or abs(near[0] - t) > POLICY.max_scan_skew_ns:
+            return None
+        st, fid, row = near
+        got = buf.lookup("base_link", fid, np.zeros(1, np.int64))
+        sensor = Transform.from_pose7(got[0][0]) if got is not None else Transform()
+        return LaserScan(int(st), row["angle_min"], row["angle_increment"], row["range_min"], row["range_max"],
+                         row["ranges"], sensor)
+
+    # -- staleness ------------------------------------------------------------------------------------
+    def ages_s(self) -> tuple[float | None, float | None]:
+        """(odometry age, camera age) in robot seconds; None when never received."""
+        now = self.now_ns()
+        with self.lock:
+            if now is None:
+                return None, None
+            o = (now - self.odom_ns) / 1e9 if self.odom_ns is not None else None
+            c = (now - self.camera_ns) / 1e9 if self.camera_ns is not None else None
+            return o, c

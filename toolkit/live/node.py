@@ -1,0 +1,398 @@
+"""The pipeline side of a live run: the one ``Pipeline`` object, driven by the newest robot frame.
+
+Per cycle: the newest synchronized frame (``frames.Latest.take``: images never queue; frames replaced
+before they were taken are dropped and counted) -> ``Pipeline.step`` -> the executive
+(``planning.executive.Executive``) turns the chosen behavior into commands for at most the
+speed limit's path -> the command gate (``safety``) plays them on the robot clock as ``/cmd_vel``.
+The next frame is one stamped after the motion ended, as in the closed loop, so every decision
+sees where the last one left the robot. An instruction (``--instruction`` or ``/instruction``) is
+given to ``Pipeline.instruct`` just before the next frame's step, stamped with that frame's stamp.
+
+The task logic around the executive is the closed loop's (``replay.closed_loop``: confirm a seen
+target from its goal before the arm goes, discount places looked at in vain); what differs is that
+the arm is the robot's (``/arm/execute``), and a task ends when the robot answers.
+
+While data is stale, the e-stop is latched or the robot is gone, the gate holds the robot at zero,
+the status says why, and no step is taken; the map is kept, and the loop carries on when fresh data
+comes (a restarted robot included).
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ..config import RunConfig
+from ..errors import AptkError
+from ..planning.controller import Controller
+from ..planning.executive import Executive
+from ..replay.closed_loop import CONFIRM_TRIES, LOOK_RAD, MAX_LOOKS, _confirmed, _turned_by
+from ..replay.metrics import RunMetrics, TaskRecord
+from ..sim.messages_ros import STRING
+from ..sim.record import TOPIC_INSTRUCTION
+from .codec import Codec, Undecodable
+from .frames import SUBSCRIBED, Latest
+from .outputs import marker_array
+from .recorder import Recorder
+from .safety import CommandGate, Limits
+from .topics import BY_NAME, MARKER_ARRAY, SERVICE_ARM, TOPIC_MAP, TOPIC_STATUS
+from .transport import Transport
+
+STATUS_PERIOD_S = 0.5  # wall seconds between status messages while nothing else happens
+
+
+class LiveError(AptkError):
+    """A live run cannot start or go on (no world or bounds from the robot, no robot at all)."""
+
+
+def make_pipeline(config: RunConfig, bounds, sensing_range: float):
+    """The Pipeline a live run drives, built the way the closed loop builds it (also for ``check``)."""
+    from ..pipeline.core import Pipeline
+    from ..planning.goals import ViewGeometry
+    from ..sim.camera import camera_in_base, default_intrinsics
+
+    view = ViewGeometry.from_mount(camera_in_base(), default_intrinsics(config.image_width, config.image_height))
+    return Pipeline(config, bounds, sensing_range=sensing_range, view=view)
+
+
+@dataclass
+class TaskState:
+    text: str
+    record: TaskRecord
+    start_ns: int
+    unconfirmed: int = 0
+
+
+@dataclass
+class LiveResult:
+    metrics: RunMetrics
+    entry: dict[str, Any]
+    interrupted: bool = False
+
+
+def world_from_json(text: str):
+    from ..sim.world import parse_world_text
+
+    d = json.loads(text)
+    return parse_world_text(json.dumps(d.get("spec", d)), "/sim/world")
+
+
+@dataclass(frozen=True)
+class Decision:
+    commands: tuple
+    status: str  # the executive's, or "confirming"
+    arm: bool  # at a confirmed seen target: the arm goes after the commands (the final turn)
+    path: tuple = ()
+
+
+def decide(pipe, ex: Executive, task: TaskState, res, frame) -> Decision:
+    """The closed loop's task logic after a step (``replay.closed_loop``): the executive's motion; at
+    the goal of a seen target the arm goes only when this frame confirms it, else the robot looks
+    again and after ``CONFIRM_TRIES`` the place is discounted; a hypothesized target looked at for
+    ``MAX_LOOKS`` cycles, or a blocked goal, is given up. ``check`` calls it too, so a recording
+    steps to the same decisions."""
+    top = pipe.top_world()
+    robot = res.robot_pose or frame.base_pose
+    motion = ex.act(robot, res.behavior, top.objects if top else ())
+    cmds = list(motion.commands)
+    status, arm = motion.status, False
+    if motion.status == "arrived" and res.behavior is not None and not _confirmed(res, frame, robot, pipe.best):
+        task.unconfirmed += 1
+        if task.unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
+            pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2])
+            task.unconfirmed = 0
+        turned = robot.yaw + _turned_by(motion)
+        cmds += ex.controller.turn(turned, turned + LOOK_RAD[task.unconfirmed % 3])
+        status = "confirming"
+    elif motion.status == "arrived" and res.behavior is not None:
+        arm = True
+    if not arm and res.behavior is not None and ((motion.status == "looking" and ex.looks >= MAX_LOOKS) or motion.status == "blocked"):
+        if pipe.best is not None:
+            vp = robot.translation[:2] if motion.status == "looking" else res.behavior.goal[:2]
+            pipe.mark_looked(pipe.best.target.position[:2], vp)
+        ex.reset_target()
+    return Decision(tuple(cmds), status, arm, tuple(motion.path))
+
+
+class PipelineNode:
+    def __init__(self, transport: Transport, config: RunConfig, *, bounds=None, sensing_range: float | None = None,
+                 record: str | Path | None = None, force: bool = False, limits: Limits | None = None,
+                 pipeline_factory: Callable | None = None, logger=None) -> None:
+        self.t, self.config = transport, config
+        self.codec = Codec()
+        self.recorder = Recorder(record, force=force) if record else None
+        self.latest = Latest(self.codec, on_raw=self._record_in)
+        self.gate = CommandGate(self.latest, self._send, self.codec, limits)
+        self.bounds, self.sensing_range = bounds, sensing_range
+        self.factory = pipeline_factory or make_pipeline
+        self.logger = logger
+        self.pipe = None
+        self.metrics = RunMetrics(config.mode)
+        self.state = "starting"
+        self.events: deque = deque(maxlen=50)
+        self._status_wall = 0.0
+        self._last_motion = ""
+        self._last_res = None
+        self._t0_ns: int | None = None
+        self.task: TaskState | None = None
+        self.grasped: list[str | None] = []  # the object the robot's arm reported, one per ended task
+        for topic in SUBSCRIBED:
+            transport.subscribe(topic, self.latest.on_message)
+
+    # -- i/o ------------------------------------------------------------------------------------------
+    def _record_in(self, topic: str, msgtype: str, _data: bytes, msg) -> None:
+        if self.recorder is not None and topic != TOPIC_INSTRUCTION:  # instructions: when they take effect
+            self.recorder.write(topic, msgtype, msg, self.latest.clock_ns)
+
+    def _send(self, topic: str, data: bytes, msg) -> None:
+        self.t.publish(topic, data)
+        if self.recorder is not None:
+            self.recorder.write(topic, BY_NAME[topic].msgtype, msg, self.latest.now_ns())
+
+    def _publish(self, topic: str, msg, msgtype: str) -> None:
+        self._send(topic, self.codec.encode(msg, msgtype), msg)
+
+    def status(self, extra: dict | None = None) -> dict:
+        c = self.latest.counters
+        res = self._last_res
+        d: dict[str, Any] = {
+            "stamp_ns": self.latest.now_ns(), "mode": self.config.mode, "state": self.state,
+            "task": self.task.text if self.task else None, "tasks_done": sum(1 for t in self.metrics.tasks if t.time_s is not None),
+            "cycles": self.metrics.frames, "dropped_frames": c.dropped_frames, "bad_messages": dict(c.bad),
+            "held": self.gate.reason, "motion": self._last_motion,
+        }
+        if res is not None:
+            b = res.behavior
+            d.update(frame_stamp_ns=res.stamp_ns, timings_s={k: round(v, 5) for k, v in res.timings_s.items()},
+                     detections=[[x.class_name, round(float(x.score), 4)] + [round(float(v), 2) for v in x.box] for x in res.detections],
+                     behavior=None if b is None else {"type": b.type, "target": b.target, "target_class": b.target_class,
+                                                      "p": round(b.probability, 4), "predicted": b.target_is_predicted,
+                                                      "goal": None if b.goal is None else [round(v, 3) for v in b.goal]})
+        lat = self.gate.stats.latencies_s
+        if lat:
+            d["latency_s"] = round(lat[-1], 4)
+        if extra:
+            d.update(extra)
+        return d
+
+    def publish_status(self, extra: dict | None = None) -> None:
+        self._status_wall = time.monotonic()
+        self._publish(TOPIC_STATUS, self.codec.msgs.string(json.dumps(self.status(extra), separators=(",", ":"))), STRING)
+
+    # -- start ----------------------------------------------------------------------------------------
+    def _wait_world(self, stop: threading.Event, timeout_s: float) -> None:
+        t_end = time.monotonic() + timeout_s
+        while self.bounds is None and not stop.is_set():
+            if self.latest.world is not None:
+                world = world_from_json(self.latest.world)
+                self.bounds = tuple(world.bounds)
+                self.sensing_range = self.sensing_range or world.sensing_range
+                break
+            if time.monotonic() > t_end:
+                raise LiveError(f"no /sim/world from the robot in {timeout_s:.0f} s; is `aptk live robot` running at "
+                                "the --connect endpoint? For a real robot pass --bounds XMIN,YMIN,XMAX,YMAX")
+            self.latest.wait(0.2)
+
+    # -- the loop -------------------------------------------------------------------------------------
+    def run(self, instructions: list[str], stop: threading.Event, *, max_tasks: int | None = None,
+            timeout_s: float | None = None, world_timeout_s: float = 60.0) -> LiveResult:
+        t_wall0 = time.monotonic()
+        pending: deque[str] = deque(instructions)
+        self.gate.start()
+        interrupted = False
+        try:
+            self._wait_world(stop, world_timeout_s)
+            if stop.is_set():
+                raise KeyboardInterrupt
+            self.sensing_range = self.sensing_range or 4.5
+            self.pipe = self.factory(self.config, self.bounds, self.sensing_range)
+            self.publish_status({"run": self.run_info()})  # what ``check`` needs to build the same pipeline
+            ex = Executive(self.pipe.grid, Controller(max_step_m=self.config.speed_limit_m_per_cycle), bumps=self.pipe.bumps)
+            after_ns = -1
+            done = 0
+            while not stop.is_set():
+                if timeout_s is not None and time.monotonic() - t_wall0 > timeout_s:
+                    self.events.append("timeout")
+                    break
+                with self.latest.lock:
+                    while self.latest.instructions:
+                        pending.append(self.latest.instructions.popleft())
+                if self.task is None and not pending:
+                    if max_tasks is not None and done >= max_tasks:
+                        break
+                    self.state = "idle"
+                    self._tick_status()
+                    self.latest.wait(0.1)
+                    continue
+                hold = self.gate.hold_reason()
+                if hold:
+                    self.gate.set(0.0, 0.0)
+                    if self.state != hold:
+                        self.events.append(hold)
+                    self.state = hold
+                    self._tick_status()
+                    self.latest.wait(0.05)
+                    continue
+                frame = self.latest.take(after_ns)
+                if frame is None:
+                    self.latest.wait(0.02)
+                    continue
+                if self._t0_ns is None:
+                    self._t0_ns = frame.stamp_ns
+                if self.task is None:
+                    self._start_task(pending.popleft(), frame.stamp_ns)
+                self.state = "running"
+                after_ns = frame.stamp_ns
+                outcome = self._cycle(frame, ex)
+                if outcome in ("done", "failed"):
+                    done += 1
+                    self.task = None
+                now = self.latest.now_ns()
+                after_ns = max(after_ns, now if now is not None else after_ns)
+        except KeyboardInterrupt:
+            interrupted = True
+        except BaseException:
+            self.gate.stop()
+            if self.recorder is not None:
+                self.recorder.abort()  # a crash leaves no half recording
+            raise
+        self.gate.stop()
+        if self.recorder is not None:
+            self.recorder.close()  # an interrupted run's recording is complete up to the interruption
+        if self.pipe is not None:
+            self.pipe.close()
+        interrupted = interrupted or stop.is_set()
+        return LiveResult(self.metrics, self.entry(time.monotonic() - t_wall0), interrupted)
+
+    def _tick_status(self) -> None:
+        if time.monotonic() - self._status_wall >= STATUS_PERIOD_S:
+            self.publish_status()
+
+    def _rel_s(self, ns: int) -> float:
+        return (ns - (self._t0_ns or ns)) / 1e9
+
+    def _start_task(self, text: str, stamp_ns: int) -> None:
+        ires = self.pipe.instruct(text, stamp_ns)
+        if self.recorder is not None:  # logged at the stamp of the frame it precedes, so a replay applies it there
+            self.recorder.write(TOPIC_INSTRUCTION, STRING, self.codec.msgs.string(text), stamp_ns)
+        rec = TaskRecord(text, start_s=self._rel_s(stamp_ns))
+        self.metrics.tasks.append(rec)
+        self.metrics.reanalysis_s += ires.reanalysis_s
+        self.task = TaskState(text, rec, stamp_ns)
+        self.events.append(f"instruction {text!r}: detectors {list(ires.detectors)}")
+        if self.logger is not None:
+            self.logger.log_text(self._rel_s(stamp_ns), f"instruction: {text!r} -> detectors {list(ires.detectors)}")
+
+    def _cycle(self, frame, ex: Executive) -> str:
+        """One perception cycle and its motion; returns "moving", "done" or "failed"."""
+        pipe, task = self.pipe, self.task
+        res = pipe.step(frame)
+        self.metrics.on_step(res)
+        task.record.cycles += 1
+        self._last_res = res
+        dec = decide(pipe, ex, task, res, frame)
+        self._last_motion = dec.status
+        self.publish_status()
+        top = pipe.top_world()
+        self._publish(TOPIC_MAP, marker_array(self.codec, top, res.stamp_ns, res.behavior.target if res.behavior else None), MARKER_ARRAY)
+        if self.logger is not None:
+            self.logger.log_step(self._rel_s(frame.stamp_ns), frame, res, hypotheses=res.hypotheses, plan=dec.path,
+                                 robot_pose=res.robot_pose or frame.base_pose)
+        self._play(dec.commands, frame.stamp_ns)
+        if dec.arm:
+            return self._arm(res)
+        if task.record.cycles >= self.config.max_cycles:
+            self._finish(False, "no target reached in max_cycles")
+            return "failed"
+        return "moving"
+
+    def _play(self, cmds, cause_ns: int) -> bool:
+        """Send each (v, w, dt) for dt of robot time; False when a hold (stale, e-stop) cut it short."""
+        first = True
+        if not cmds:
+            self.gate.set(0.0, 0.0, cause_ns)
+            return True
+        for c in cmds:
+            start = self.latest.now_ns()
+            if start is None:
+                return False
+            self.gate.set(c.v_mps, c.w_radps, cause_ns if first else None)
+            first = False
+            end = start + int(c.dt_s * 1e9)
+            while True:
+                now = self.latest.now_ns()
+                if now is None or now >= end:
+                    break
+                if self.gate.hold_reason():
+                    self.gate.set(0.0, 0.0)
+                    return False
+                time.sleep(min(0.005, max(0.0005, (end - now) / 1e9 / max(self.latest.rate, 1e-3))))
+            self.metrics.motion_s += c.dt_s
+            self.metrics.distance_m += abs(c.v_mps) * c.dt_s
+        self.gate.set(0.0, 0.0)
+        return True
+
+    def _arm(self, res) -> str:
+        b = res.behavior
+        if b.type == "navigate":
+            self._finish(True, "arrived", chosen=b.target)
+            return "done"
+        self.state = "arm"
+        self.publish_status()
+        ask = json.dumps({"behavior": b.type, "target_class": b.target_class, "target": b.target,
+                          "goal": list(b.goal) if b.goal else None})
+        rate = max(self.latest.rate, 1e-3)
+        reply = self.t.request(SERVICE_ARM, self.codec.encode(self.codec.msgs.string(ask), STRING), 60.0 / rate + 5.0)
+        if reply is None:
+            self.events.append("arm: no answer from the robot; trying again from the next frame")
+            return "moving"
+        try:
+            ans = json.loads(self.codec.decode(reply, STRING).data)
+        except (Undecodable, ValueError):
+            self.latest.bad("bad_arm_reply")
+            return "moving"
+        self.task.record.arm_s = float(ans.get("duration_s", 0.0))
+        self._finish(bool(ans.get("success")), ans.get("reason", "grasped"), chosen=b.target, grasped=ans.get("object"))
+        return "done" if ans.get("success") else "failed"
+
+    def _finish(self, ok: bool, why: str, chosen: str = "", grasped: str | None = None) -> None:
+        rec, now = self.task.record, self.latest.now_ns() or self.task.start_ns
+        rec.success, rec.time_s, rec.chosen_target = bool(ok), (now - self.task.start_ns) / 1e9, chosen
+        self.grasped.append(grasped)
+        self.events.append(f"task {'done' if ok else 'FAILED'}: {self.task.text!r} in {rec.time_s:.1f} s ({why})")
+        self.state = "done" if ok else "failed"
+        self.publish_status({"task_result": {"text": self.task.text, "success": bool(ok), "time_s": round(rec.time_s, 3),
+                                             "grasped": grasped, "why": why}})
+
+    def run_info(self) -> dict:
+        return {"config": self.config.to_dict(), "bounds": list(self.bounds), "sensing_range": self.sensing_range}
+
+    # -- the result -----------------------------------------------------------------------------------
+    def entry(self, wall_s: float) -> dict:
+        lat = np.asarray(self.gate.stats.latencies_s, float)
+        c = self.latest.counters
+        return {
+            "mode": self.config.mode,
+            "source": {"kind": "live", "world": None, "dataset": None},
+            "config": self.config.to_dict(),
+            "table1": self.metrics.table1(),
+            "tasks": [t.to_dict() for t in self.metrics.tasks],
+            "stages": self.pipe.timer.summary() if self.pipe is not None else {},
+            "counts": {"cycles": self.metrics.frames, "dropped_frames": c.dropped_frames, "bad_messages": dict(c.bad),
+                       "received": dict(c.received), "commands_sent": self.gate.stats.sent,
+                       "held_s": round(self.gate.stats.stale_s, 3), "wall_s": round(wall_s, 3),
+                       "motion_s": self.metrics.motion_s, "distance_m": self.metrics.distance_m,
+                       "latency_p50_s": float(np.percentile(lat, 50)) if len(lat) else None,
+                       "latency_p99_s": float(np.percentile(lat, 99)) if len(lat) else None,
+                       "recorded_messages": self.recorder.messages if self.recorder else 0},
+            "grasped": list(self.grasped),
+            "events": list(self.events),
+            "detectors": [list(i.detectors) for i in self.pipe.instructions] if self.pipe is not None else [],
+        }
