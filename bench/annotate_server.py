@@ -104,7 +104,10 @@ def main(argv: list[str] | None = None) -> int:
             res["stats"] = stat(timed(lambda: c.get("/api/stats", headers=h), args.reps))
             res["queue"] = stat(timed(lambda: c.get("/api/queue", headers=h), args.reps))
             k = iter(range(10**6))
-            res["proposal"] = stat(timed(lambda: c.post("/api/propose", json={"text": TEXTS[next(k) % len(TEXTS)], "context": {"world": "kitchen"}}, headers=h), args.reps))
+            def one_proposal():
+                c.post("/api/propose", json={"text": TEXTS[next(k) % len(TEXTS)], "context": {"world": "kitchen"}}, headers=h)
+
+            res["proposal"] = stat(timed(one_proposal, args.reps))
             docs = []
             for it in items[: args.reps]:
                 p = c.get(f"/api/examples/{it['id']}", headers=h).json()["proposal"]

@@ -16,6 +16,7 @@ BENCHES = (
     "bench.pipeline_replay",
     "bench.pipeline_closed_loop",
     "bench.pipeline_generated",
+    "bench.annotate_server",
 )
 
 

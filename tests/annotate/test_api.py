@@ -143,6 +143,7 @@ def test_refusals(client, ws, tokens, queued):
     assert client.get("/api/queue").status_code == 401
     assert client.get("/api/queue", headers=auth("not-a-token")).status_code == 401
     assert client.get("/api/health").status_code == 200
+    assert client.get("/api/queue?limit=lots", headers=t).status_code == 400
     good = {"example": {"id": eid}, "version": 0}
     # cross-site writes
     r = client.put(f"/api/examples/{eid}", json=good, headers={**t, "Origin": "http://evil.example"})
@@ -164,12 +165,14 @@ def test_refusals(client, ws, tokens, queued):
         r = client.put(f"/api/examples/{bad}", json=good, headers=t)
         assert r.status_code in (400, 404), (bad, r.status_code)
         assert client.get(f"/api/examples/{bad}", headers=t).status_code in (400, 404)
-    r = client.put("/api/examples/x", json={"example": {"id": "../../x", "text": "a", "tree": "(S (VB a))", "context": {}, "groundings": {}}, "version": 0}, headers=t)
+    sneaky = {"id": "../../x", "text": "a", "tree": "(S (VB a))", "context": {}, "groundings": {}}
+    r = client.put("/api/examples/x", json={"example": sneaky, "version": 0}, headers=t)
     assert r.status_code == 400
     assert client.get("/static/..%2Fstore.py").status_code == 404
     assert client.get("/static/store.py").status_code == 404
     # a base example is not edited here, a version must be an integer, a context world must exist
-    r = client.put("/api/examples/b001", json={"example": {"id": "b001", "text": "t", "tree": "(S (VB t))", "context": {}, "groundings": {}}, "version": 1}, headers=t)
+    base = {"id": "b001", "text": "t", "tree": "(S (VB t))", "context": {}, "groundings": {}}
+    r = client.put("/api/examples/b001", json={"example": base, "version": 1}, headers=t)
     assert r.status_code in (403, 422)
     r = client.put(f"/api/examples/{eid}", json={"example": {"id": eid}, "version": "1"}, headers=t)
     assert r.status_code == 400

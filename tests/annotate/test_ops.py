@@ -142,15 +142,19 @@ def test_cli_user_queue_agreement_export(ws, tmp_path, capsys):
     assert "--force" in capsys.readouterr().err
     f = tmp_path / "q.txt"
     f.write_text("go to the chair\nget the apple\n")
-    from annotate_helpers import MODELS
+    from annotate_helpers import MODELS, REPO
 
     assert main(["annotate", "queue", "add", str(f), "--corpus", corpus, "--models", str(MODELS), "--world", "kitchen"]) == 0
     assert "queued 2 instructions" in capsys.readouterr().out
     assert main(["annotate", "queue", "add", str(f), "--corpus", corpus, "--world", "atlantis"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("aptk: error:") and "atlantis" in err and "Traceback" not in err
+    wf = REPO / "toolkit" / "sim" / "worlds" / "outdoor-exploratory.yaml"
+    assert main(["annotate", "queue", "add", str(f), "--corpus", corpus, "--models", str(MODELS), "--world-file", str(wf)]) == 0
+    capsys.readouterr()
     assert main(["annotate", "queue", "list", "--corpus", corpus, "--json"]) == 0
-    assert len(json.loads(capsys.readouterr().out)) == 2
+    items = json.loads(capsys.readouterr().out)
+    assert len(items) == 4 and sum("objects" in i["context"] for i in items) == 2  # a world file's objects, inline
     assert main(["corpus", "agreement", "--corpus", corpus, "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["pairs"] == 0
     out = tmp_path / "x.jsonl"

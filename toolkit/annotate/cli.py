@@ -10,7 +10,8 @@ from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    a = sub.add_parser("annotate", help="the corpus annotation tool: web app, users, queue, retraining, export").add_subparsers(dest="annotate_cmd", metavar="COMMAND")
+    a = sub.add_parser("annotate", help="the corpus annotation tool: web app, users, queue, retraining, export")
+    a = a.add_subparsers(dest="annotate_cmd", metavar="COMMAND")
 
     s = a.add_parser("serve", help="start the annotation web app")
     s.add_argument("--corpus", default=None, help="corpus folder (default corpus/)")
@@ -34,7 +35,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     q = a.add_parser("queue", help="the work queue").add_subparsers(dest="queue_cmd", metavar="COMMAND")
     qa = q.add_parser("add", help="queue instructions from text files (one a line) or the /instruction messages of datasets")
     qa.add_argument("sources", nargs="+", metavar="FILE|DATASET")
-    qa.add_argument("--world", default=None, help="context world for items without one (a corpus world; default the first)")
+    w = qa.add_mutually_exclusive_group()
+    w.add_argument("--world", default=None, help="context world for items without one (a corpus world; default the first)")
+    w.add_argument("--world-file", default=None, help="a world spec file as the context of items without one")
     qa.add_argument("--double-share", type=float, default=0.10, help="share of items given to two annotators (default 0.10)")
     qa.add_argument("--corpus", default=None)
     qa.add_argument("--models", default=None)
@@ -122,9 +125,15 @@ def _queue_add(args) -> int:
     world = args.world or (corpus_worlds()[0] if corpus_worlds() else None)
     if args.world and args.world not in corpus_worlds():
         raise AnnotateError(f"--world {args.world!r}: not a corpus world; worlds are {', '.join(corpus_worlds())}")
+    default = {"world": world} if world else None
+    if args.world_file:
+        from ..sim.world import load_world
+        from .queue import context_from_spec
+
+        default = context_from_spec(load_world(Path(args.world_file)))
     items = read_sources(args.sources)
     g = Grounder.load(args.models)
-    new = add_items(ws, items, default_context={"world": world} if world else None, double_share=args.double_share,
+    new = add_items(ws, items, default_context=default, double_share=args.double_share,
                     scorer=lambda t, c: score(g, t, c))
     doubles = sum(i["double"] for i in new)
     print(f"queued {len(new)} instructions ({doubles} for two annotators) in {ws.meta / 'queue.json'}")

@@ -127,6 +127,17 @@ class App:
         rescore(self.ws, lambda t, c: score(g, t, c))
 
 
+def _int(r: Request, name: str, default: int, lo: int, hi: int) -> int:
+    raw = r.query_params.get(name)
+    if raw is None:
+        return default
+    try:
+        v = int(raw)
+    except ValueError:
+        raise AnnotateError(f"query parameter {name}={raw!r} is not an integer") from None
+    return min(max(v, lo), hi)
+
+
 def _error(e: Exception) -> JSONResponse:
     if isinstance(e, Invalid):
         return JSONResponse({"error": str(e), "errors": e.errors}, status_code=422)
@@ -186,7 +197,7 @@ def create_app(ws: Workspace, model_dir: Path | None = None, *, allowed_hosts: s
                 "behaviors": list(BEHAVIOR_TYPES), "models": st.models.version, "double_share": st.double_share}
 
     def queue_list(r: Request, u: User, _d):
-        return {"items": open_items(ws, u.name, limit=int(r.query_params.get("limit", 200)))}
+        return {"items": open_items(ws, u.name, limit=_int(r, "limit", 200, 1, 10_000))}
 
     def queue_add(_r, _u, d):
         text = d.get("text")
@@ -202,7 +213,7 @@ def create_app(ws: Workspace, model_dir: Path | None = None, *, allowed_hosts: s
         q = r.query_params
         return ops.search(st.index, text=q.get("text", ""), cls=q.get("class", ""), relation=q.get("relation", ""),
                           behavior=q.get("behavior", ""), status=q.get("status", ""), annotator=q.get("annotator", ""),
-                          limit=min(int(q.get("limit", 500)), 5000))
+                          limit=_int(r, "limit", 500, 1, 5000))
 
     def stats(_r, _u, _d):
         return ops.statistics(st.index)
