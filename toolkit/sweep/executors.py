@@ -60,8 +60,6 @@ def _die_with_parent() -> None:
 
 def _init_worker() -> None:
     _die_with_parent()
-    for k in THREAD_ENV:
-        os.environ.setdefault(k, "1")
 
 
 class LocalPool:
@@ -77,6 +75,10 @@ class LocalPool:
 
     def _start(self) -> cf.ProcessPoolExecutor:
         if self._pool is None:
+            # in the environment the workers start with: OpenBLAS and OpenMP size their thread pools
+            # when numpy and torch are imported, which is before any initializer runs
+            for k in THREAD_ENV:
+                os.environ.setdefault(k, "1")
             self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker)
         return self._pool
 
@@ -120,8 +122,8 @@ def _chain(first, rest):
 
 
 class RayPool:
-    """Ray tasks, one CPU each. ``address="auto"`` starts a local Ray instance with ``workers`` CPUs;
-    any other address (``HOST:6379``, ``ray://HOST:10001``) joins that cluster, whose workers must have
+    """Ray tasks, one CPU each. ``address="auto"`` starts a local Ray instance with ``workers`` CPUs (or,
+    where ``RAY_ADDRESS`` is set, as inside ``ray job submit``, joins that cluster); any other address (``HOST:6379``, ``ray://HOST:10001``) joins that cluster, whose workers must have
     the same aptk and models installed (see docs/scale.md)."""
 
     def __init__(self, address: str, workers: int | None = None) -> None:
@@ -132,7 +134,9 @@ class RayPool:
         self.ray = ray
         self._own = False
         try:
-            if address == "auto":
+            if address == "auto" and os.environ.get("RAY_ADDRESS"):  # inside `ray job submit`: the job's cluster
+                ray.init(log_to_driver=False, configure_logging=False)
+            elif address == "auto":
                 ray.init(num_cpus=workers or os.cpu_count(), include_dashboard=False, log_to_driver=False,
                          configure_logging=False)
                 self._own = True
@@ -141,7 +145,7 @@ class RayPool:
         except Exception as e:  # noqa: BLE001 - connection and start-up errors of any kind
             raise ExecutorError(f"cannot {'start a local Ray instance' if address == 'auto' else f'join the Ray cluster at {address}'}: {e}") from None
         self.workers = int(ray.cluster_resources().get("CPU", 1))
-        self.where = f"Ray {'local instance' if self._own else 'cluster ' + address}, {self.workers} CPUs"
+        self.where = f"Ray {'local instance' if self._own else 'cluster ' + (os.environ.get('RAY_ADDRESS', '') if address == 'auto' else address)}, {self.workers} CPUs"
         self._task = ray.remote(num_cpus=1, max_retries=0)(run_episode)
 
     def run(self, episodes: Iterable[Episode], models: str, on_result: OnResult) -> None:

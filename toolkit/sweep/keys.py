@@ -21,8 +21,9 @@ import json
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
+from ..resources import package_dir
 
-_TOOLKIT = Path(__file__).resolve().parents[1]
+_TOOLKIT = package_dir()
 KEY_CHARS = 16  # 64 bits: no collision in a sweep of millions of episodes
 
 

@@ -9,3 +9,4 @@ modes: [ap, ep]
 seeds: 0
 config:
   max_cycles: 3
+  compute: husky-2019  # the modeled clock: the same rows on any machine
