@@ -1,7 +1,7 @@
 """Closed-loop AP vs EP in the bundled worlds: Table 1 per world and the ratios the issue targets.
 
     .venv/bin/python -m bench.pipeline_closed_loop [--worlds indoor-controlled outdoor-exploratory] [--particles N]
-                                                   [--seeds 0-4]
+                                                   [--seeds 0-4] [--compute measured|husky-2019]
 
 Targets: AP completes both tasks in both worlds; AP first-task time <= 0.6 x EP's indoors; behavior
 inference per world lower for AP than EP. With several seeds (the simulator's noise and the filter's
@@ -50,6 +50,7 @@ def main(argv=None) -> int:
     ap.add_argument("--particles", type=int, default=None, help="default: 10 indoors, 20 outdoors (the paper)")
     ap.add_argument("--seed", type=int, default=None, help="one seed (default 0)")
     ap.add_argument("--seeds", default=None, help="several seeds, e.g. 0-4 (overrides --seed)")
+    ap.add_argument("--compute", default="measured", help="the clock: 'measured' (this machine) or a compute profile")
     ap.add_argument("--oracle", action="store_true", help="ground-truth detections (bench/pipeline_oracle.py): the pipeline apart from the detectors")
     args = ap.parse_args(argv)
     seeds = seeds_of(args.seeds) if args.seeds else [args.seed or 0]
@@ -62,7 +63,7 @@ def main(argv=None) -> int:
             entries = []
             for mode in ("ap", "ep"):
                 t0 = time.perf_counter()
-                cfg = RunConfig(mode=mode, particles=n, seed=seed)
+                cfg = RunConfig(mode=mode, particles=n, seed=seed, compute=args.compute)
                 run = run_closed_loop(world, cfg, **(oracle_run_kwargs(world, cfg) if args.oracle else {}))
                 run.entry["wall_s"] = time.perf_counter() - t0
                 entries.append(run.entry)
@@ -87,7 +88,9 @@ def main(argv=None) -> int:
         if len(seeds) > 1:
             print(f"== {name}: {len(seeds)} seeds: " + ", ".join(f"{k} {v if not isinstance(v, float) else round(v, 3)}"
                                                          for k, v in summary.items()))
-    out = RESULTS / ("pipeline_closed_loop_oracle.json" if args.oracle else "pipeline_closed_loop.json")
+    stem = "pipeline_closed_loop" + ("_oracle" if args.oracle else "") + ("" if args.compute == "measured" else f"_{args.compute}")
+    out = RESULTS / f"{stem}.json"
+    report["compute"] = args.compute
     report["oracle_detections"] = bool(args.oracle)
     write_json_atomic(out, report)
     print(f"wrote {out}")

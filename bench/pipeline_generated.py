@@ -1,6 +1,6 @@
 """AP closed loop over generated worlds: the share that completes both tasks (target >= 90% of 20).
 
-    .venv/bin/python -m bench.pipeline_generated [--seeds 0-19] [--template indoor] [--mode ap]
+    .venv/bin/python -m bench.pipeline_generated [--seeds 0-19] [--template indoor] [--mode ap] [--compute measured]
 
 Each seed's result is merged into bench/results/pipeline_generated.json, so the sweep can run in parts
 (e.g. --seeds 0-9 then --seeds 10-19) within the time a job may take.
@@ -17,7 +17,7 @@ from toolkit.atomic import write_json_atomic
 from toolkit.config import RunConfig
 from toolkit.replay.closed_loop import run_closed_loop
 from bench.pipeline_oracle import oracle_run_kwargs
-from toolkit.sim.generate import generate_world
+from toolkit.sim.generate import TEMPLATES, generate_world
 
 OUT = Path(__file__).resolve().parent / "results" / "pipeline_generated.json"
 
@@ -33,19 +33,20 @@ def seeds_of(spec: str) -> list[int]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0-19")
-    ap.add_argument("--template", default="indoor", choices=("indoor", "outdoor"))
+    ap.add_argument("--template", default="indoor", choices=TEMPLATES)
+    ap.add_argument("--compute", default="measured", help="the clock: 'measured' or a compute profile (husky-2019)")
     ap.add_argument("--mode", default="ap", choices=("ap", "ep"))
     ap.add_argument("--particles", type=int, default=None)
     ap.add_argument("--oracle", action="store_true", help="ground-truth detections (bench/pipeline_oracle.py): the pipeline apart from the detectors")
     args = ap.parse_args(argv)
     doc = json.loads(OUT.read_text()) if OUT.is_file() else {}
-    key = f"{args.template}-{args.mode}" + ("-oracle" if args.oracle else "")
+    key = f"{args.template}-{args.mode}" + ("-oracle" if args.oracle else "") + ("" if args.compute == "measured" else f"-{args.compute}")
     runs = doc.setdefault(key, {})
     for seed in seeds_of(args.seeds):
         world = generate_world(seed, args.template)
-        n = args.particles or (20 if args.template == "outdoor" else 10)
+        n = args.particles or (20 if world.environment == "outdoor" else 10)
         t0 = time.perf_counter()
-        cfg = RunConfig(mode=args.mode, particles=n, seed=seed)
+        cfg = RunConfig(mode=args.mode, particles=n, seed=seed, compute=args.compute)
         run = run_closed_loop(world, cfg, **(oracle_run_kwargs(world, cfg) if args.oracle else {}))
         t = run.entry["table1"]
         ok = bool(t["first_task_success"] and t["second_task_success"])

@@ -16,6 +16,8 @@ BENCHES = (
     "bench.pipeline_replay",
     "bench.pipeline_closed_loop",
     "bench.pipeline_generated",
+    "bench.pipeline_particles",
+    "bench.pipeline_crossover",  # re-prices bench/results/pipeline_paired.json (bench.pipeline_paired: hours, run apart)
     "bench.annotate_server",
 )
 

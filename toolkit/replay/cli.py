@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 MODES = ("ap", "ep", "both")
+TEMPLATES = ("indoor", "outdoor", "indoor-rooms", "indoor-clutter", "outdoor-far")  # toolkit.sim.generate.TEMPLATES
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -27,8 +28,11 @@ def register(sub) -> None:
     g.add_argument("--world", default=None, help="a bundled world (default indoor-controlled)")
     g.add_argument("--world-file", metavar="PATH", help="a world spec file (docs/worlds.md)")
     g.add_argument("--generate", type=int, metavar="SEED", help="a generated world of this seed")
-    p.add_argument("--template", choices=("indoor", "outdoor"), default="indoor", help="template for --generate")
+    p.add_argument("--template", choices=TEMPLATES, default="indoor", help="template (world family) for --generate")
     p.add_argument("--max-cycles", type=int, default=None, help="perception cycles allowed per task")
+    p.add_argument("--compute", default=None, metavar="PROFILE",
+                   help="the clock: 'measured' (this machine's wall time, the default) or a compute profile "
+                        "(husky-2019: the paper's robot computer; docs/results.md) or a profile file")
     _common(p)
     p.set_defaults(func=cmd_run)
 
@@ -74,6 +78,8 @@ def base_config(args, *, outdoor: bool = False):
         kw["seed"] = args.seed
     if getattr(args, "max_cycles", None) is not None:
         kw["max_cycles"] = args.max_cycles
+    if getattr(args, "compute", None) is not None:
+        kw["compute"] = args.compute
     return cfg.replace(**kw) if kw else cfg
 
 
@@ -126,6 +132,9 @@ def cmd_run(args) -> int:
         if rr:
             rr.close()
     print(f"world {world.name} ({world.environment}, {len(world.objects)} objects), particles {cfg0.particles}, seed {cfg0.seed}")
+    from .compute import clock_label
+
+    print(clock_label(entries[0].get("clock")))
     print(ap_ep_table(entries, paper=("exploratory" if world.environment == "outdoor" else "controlled") if args.paper else None))
     for e in entries:
         print_tasks(e)

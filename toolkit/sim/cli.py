@@ -43,7 +43,7 @@ def register(subparsers) -> None:
 
     w = sub.add_parser("world", help="generate a random solvable world file")
     w.add_argument("--seed", type=int, required=True)
-    w.add_argument("--template", default="indoor", choices=("indoor", "outdoor"))
+    w.add_argument("--template", default="indoor", choices=("indoor", "outdoor", "indoor-rooms", "indoor-clutter", "outdoor-far"))
     w.add_argument("--out", default=None, help="write the YAML here (default: print it)")
     w.add_argument("--force", action="store_true", help="replace an existing file at --out")
     w.set_defaults(func=_world)
