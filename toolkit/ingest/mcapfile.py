@@ -143,6 +143,10 @@ class McapFile:
 
     # -- public -------------------------------------------------------------------------------
     def scan(self) -> dict[int, McapChannel]:
+        with _named_errors(self.path, self.salvage):
+            return self._scan()
+
+    def _scan(self) -> dict[int, McapChannel]:
         with open(self.path, "rb") as f:
             start = self._summary_start(f)
             if start is not None:
@@ -207,7 +211,7 @@ class McapFile:
         return chans
 
     def messages(self, cids: set[int] | None) -> Iterator[tuple[int, int, memoryview]]:
-        with open(self.path, "rb") as f:
+        with _named_errors(self.path, self.salvage), open(self.path, "rb") as f:
             for cid, t, data in self._iter(f, cids, {}, record_damage=True):
                 yield cid, t, data
 
@@ -235,13 +239,21 @@ class McapFile:
             if op == OP_CHUNK:
                 try:
                     inner = list(self._chunk_records(pos, content))
+                    handled = [x for iop, c in inner for x in self._handle(iop, c, cids, chans)]
                 except _Corrupt as e:
                     self._damaged(pos, e.msg, len(content), record_damage)
                     continue
-                for iop, c in inner:
-                    yield from self._handle(iop, c, cids, chans)
+                except _FIELD_ERRORS as e:
+                    self._damaged(pos, f"chunk at byte {pos}: a record inside is damaged ({e!r})", len(content), record_damage)
+                    continue
+                yield from handled
             else:
-                yield from self._handle(op, memoryview(content), cids, chans)
+                try:
+                    handled = list(self._handle(op, memoryview(content), cids, chans))
+                except _FIELD_ERRORS as e:
+                    self._damaged(pos, f"record at byte {pos} is damaged ({e!r})", 9 + len(content), record_damage)
+                    continue
+                yield from handled
 
     def _handle(self, op: int, c, cids, chans):
         if op == OP_MESSAGE:
@@ -287,6 +299,26 @@ class McapFile:
             raise IngestError(f"{self.path}: {what}; pass --salvage to keep what is readable")
         if record:
             self.damage.append(Damage(offset, what, max(0, lost)))
+
+
+_FIELD_ERRORS = (KeyError, IndexError, ValueError, struct.error, UnicodeDecodeError)
+
+
+class _named_errors:
+    """Any damage the record walk did not name itself becomes an IngestError naming the file."""
+
+    def __init__(self, path: Path, salvage: bool) -> None:
+        self.path, self.salvage = path, salvage
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, typ, e, tb):
+        if isinstance(e, (EOFError, _Corrupt, *_FIELD_ERRORS)):
+            where = f" at byte {e.offset}" if isinstance(e, _Corrupt) else ""
+            hint = "the damage cannot be skipped" if self.salvage else "pass --salvage to keep what is readable"
+            raise IngestError(f"{self.path}: the file is damaged{where} ({e!r}); {hint}") from None
+        return False
 
 
 class _Corrupt(Exception):

@@ -76,11 +76,16 @@ class Ros1Bag:
                     raise IngestError(f"{self.path}: truncated at byte {self.size}: not even the bag header is complete")
                 raise IngestError(f"{self.path}: not a ROS1 bag v2.0 (starts with {magic[:13]!r})")
             self.data_start = f.tell()
-            op, hdr, data_len, _ = self._read_record_header(f, self.data_start)
+            try:
+                op, hdr, data_len, _ = self._read_record_header(f, self.data_start)
+            except (EOFError, _Corrupt):
+                raise IngestError(f"{self.path}: the bag header record at byte {self.data_start} is damaged or "
+                                  f"truncated; the file cannot be read") from None
             if op != OP_BAG_HEADER:
                 raise IngestError(f"{self.path}: byte {self.data_start}: expected the bag header record, found op {op:#x}")
-            self.index_pos = int.from_bytes(hdr.get("index_pos", b"\0" * 8), "little")
-            self.chunk_count = _U32.unpack(hdr.get("chunk_count", b"\0\0\0\0"))[0]
+            self.index_pos = int.from_bytes(hdr.get("index_pos", b"\0" * 8)[:8], "little")
+            cc = hdr.get("chunk_count", b"\0\0\0\0")
+            self.chunk_count = _U32.unpack(cc)[0] if len(cc) == 4 else 0
             self.records_start = f.tell() + data_len
 
     # -- low-level record access ---------------------------------------------------------------
@@ -174,11 +179,15 @@ class Ros1Bag:
     # -- public ---------------------------------------------------------------------------------
     def scan(self) -> dict[int, Ros1Connection]:
         """Connections with message counts: from the index when intact, else (salvaging) from the data."""
+        with _named_errors(self.path, self.salvage):
+            return self._scan()
+
+    def _scan(self) -> dict[int, Ros1Connection]:
         with open(self.path, "rb") as f:
             if self.index_pos and self.index_pos <= self.size:
                 try:
                     return self._scan_index(f)
-                except (EOFError, _Corrupt):
+                except (EOFError, _Corrupt, *_FIELD_ERRORS):
                     pass
             if not self.salvage:
                 where = self._first_damage(f)
@@ -229,7 +238,7 @@ class Ros1Bag:
         return conns
 
     def messages(self, cids: set[int] | None) -> Iterator[tuple[int, int, memoryview]]:
-        with open(self.path, "rb") as f:
+        with _named_errors(self.path, self.salvage), open(self.path, "rb") as f:
             for cid, t, raw, _ in self._iter(f, cids, conns_out={}, record_damage=True):
                 yield cid, t, raw
 
@@ -270,28 +279,48 @@ class Ros1Bag:
                     self._damaged(pos, f"chunk at byte {pos} is corrupt inside: {e}", dlen, record_damage)
                     pos = nxt
                     continue
-                for iop, ihdr, data in records:
-                    if iop == OP_CONN:
-                        c = self._conn(ihdr, data)
-                        conns_out.setdefault(c.cid, c)
-                    elif iop == OP_MSG:
-                        cid = _U32.unpack(ihdr["conn"])[0]
+                try:
+                    parsed = [self._inner_record(iop, ihdr, data) for iop, ihdr, data in records]
+                except _FIELD_ERRORS as e:
+                    self._damaged(pos, f"chunk at byte {pos}: a record inside has a damaged header ({e!r})", dlen, record_damage)
+                    pos = nxt
+                    continue
+                for kind, item in parsed:
+                    if kind == "conn":
+                        conns_out.setdefault(item.cid, item)
+                    elif kind == "msg":
+                        cid, t, data = item
                         if cid in conns_out:
                             conns_out[cid].count += 1
                         if cids is None or cid in cids:
-                            sec, nsec = struct.unpack("<II", ihdr["time"])
-                            yield cid, sec * 1_000_000_000 + nsec, data, None
-            elif op == OP_CONN:
-                c = self._conn(hdr, f.read(dlen))
-                conns_out.setdefault(c.cid, c)
-            elif op == OP_MSG:  # uncompressed, unchunked bags
-                cid = _U32.unpack(hdr["conn"])[0]
-                if cid in conns_out:
-                    conns_out[cid].count += 1
-                if cids is None or cid in cids:
-                    sec, nsec = struct.unpack("<II", hdr["time"])
-                    yield cid, sec * 1_000_000_000 + nsec, memoryview(f.read(dlen)), None
+                            yield cid, t, data, None
+            elif op in (OP_CONN, OP_MSG):  # connections between chunks; messages of unchunked bags
+                try:
+                    kind, item = self._inner_record(op, hdr, f.read(dlen))
+                except _FIELD_ERRORS as e:
+                    self._damaged(pos, f"record at byte {pos} has a damaged header ({e!r})", nxt - pos, record_damage)
+                    pos = nxt
+                    continue
+                if kind == "conn":
+                    conns_out.setdefault(item.cid, item)
+                else:
+                    cid, t, data = item
+                    if cid in conns_out:
+                        conns_out[cid].count += 1
+                    if cids is None or cid in cids:
+                        yield cid, t, memoryview(data), None
             pos = nxt
+
+    def _inner_record(self, op: int, hdr: dict, data):
+        """("conn", connection) or ("msg", (cid, log time ns, data)) or ("other", None); raises one of
+        _FIELD_ERRORS on a damaged header."""
+        if op == OP_CONN:
+            return "conn", self._conn(hdr, data)
+        if op == OP_MSG:
+            cid = _U32.unpack(hdr["conn"])[0]
+            sec, nsec = struct.unpack("<II", hdr["time"])
+            return "msg", (cid, sec * 1_000_000_000 + nsec, data)
+        return "other", None
 
     def _next_chunk(self, f: BinaryIO, start: int, stop: int) -> int | None:
         """Offset of the next chunk record at or after ``start`` whose header parses and whose payload
@@ -347,6 +376,26 @@ def _map(f: BinaryIO, pos: int, n: int) -> memoryview | None:
     except (OSError, ValueError, AttributeError):
         return None
     return memoryview(m)[pos - start :]
+
+
+_FIELD_ERRORS = (KeyError, IndexError, ValueError, struct.error, UnicodeDecodeError)
+
+
+class _named_errors:
+    """Any damage the record walk did not name itself becomes an IngestError naming the file."""
+
+    def __init__(self, path: Path, salvage: bool = False) -> None:
+        self.path, self.salvage = path, salvage
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, typ, e, tb):
+        if isinstance(e, (EOFError, _Corrupt, *_FIELD_ERRORS)):
+            where = f" at byte {e.offset}" if isinstance(e, _Corrupt) else ""
+            hint = "the damage cannot be skipped" if self.salvage else "pass --salvage to keep what is readable"
+            raise IngestError(f"{self.path}: the file is damaged{where} ({e!r}); {hint}") from None
+        return False
 
 
 class _Corrupt(Exception):
