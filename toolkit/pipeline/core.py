@@ -26,10 +26,11 @@ import numpy as np
 
 from ..config import RunConfig
 from ..errors import AptkError
-from ..messages import Behavior, Frame, StepResult, WorldHypothesis
+from ..messages import Behavior, Frame, Observation3D, StepResult, WorldHypothesis
 from ..planning.goals import ViewGeometry
 from ..planning.grid import OccupancyGrid
-from ..planning.policy import Candidate
+from ..planning.depth import depth_points
+from ..planning.policy import Candidate, Commitment
 from ..timing import StageTimer
 from ..transforms import Transform
 from .policies import LOOKED_RADIUS_M, GoalPolicy
@@ -101,7 +102,10 @@ class Pipeline:
             mc = MapConfig(particles=config.particles, resample_threshold=config.resample_threshold,
                            sensing_range=self.sensing_range, bounds=self.bounds,
                            keyframe_stride=config.keyframe_stride, keyframe_capacity=config.keyframe_capacity)
-            semantic_map = SemanticMap(mc, np.random.default_rng(config.seed))
+            from ..mapping.streams import DecisionStreams
+
+            # one stream per random decision (common random numbers): AP and EP differ only where maps do
+            semantic_map = SemanticMap(mc, np.random.default_rng(config.seed), streams=DecisionStreams(config.seed))
         self.grounder: Grounder[Any] = grounder
         self.bank: DetectorBank = bank
         self.lifter: Lifter = lifter
@@ -111,7 +115,10 @@ class Pipeline:
         self.robot_pose: Transform | None = None
         self.grid = grid or OccupancyGrid(self.bounds, grid_resolution_for(self.bounds))
         self.bumps: list[tuple[float, float]] = []  # shared with the executive (places it bumped into something)
-        self.policy: Policy = policy if policy is not None else GoalPolicy(self.grid, self.view, self.bumps)
+        if policy is None:
+            commitment = Commitment() if config.commitment else None
+            policy = GoalPolicy(self.grid, self.view, self.bumps, commitment=commitment)
+        self.policy: Policy = policy
         self.grounding: Grounding | None = None
         self.instructions: list[InstructResult] = []
         self.detectors: tuple[str, ...] = ()
@@ -148,13 +155,14 @@ class Pipeline:
             detectors, mapped, uncovered = sel.detectors, frozenset(sel.covered), frozenset(sel.uncovered)
         new = mapped - self.ran_classes
         spent, reanalyzed = 0.0, frozenset[str]()
-        re_frames, sub = 0, ()
+        re_frames, sub = 0, tuple[str, ...]()
         if new and self.steps > 0 and len(self.map.keyframes) > 0:
             # Detectors for these classes never ran: look for them in the stored past frames (AP only;
             # EP ran everything from the start, so it has nothing new).
             sub = select_detectors(self.bank, new).detectors
 
-            def detect_and_lift(frame: Frame, names: tuple[str, ...] = sub, classes: frozenset[str] = new):
+            def detect_and_lift(frame: Frame, names: tuple[str, ...] = sub,
+                                classes: frozenset[str] = new) -> list[Observation3D]:
                 dets = [d for d in self.bank.detect(frame.rgb, names) if d.class_name in classes]
                 return self.lifter.lift(frame, dets) if dets else []
 
@@ -170,8 +178,8 @@ class Pipeline:
             t["annotate"] = time.perf_counter() - t0
         self.ran_classes = self.ran_classes | mapped
         self.grounding, self.detectors, self.mapped_classes = grounding, detectors, mapped
-        res = InstructResult(int(stamp_ns), grounding.text or (text or ""), grounding,
-                             detectors, mapped, uncovered, reanalyzed, spent, t, re_frames, tuple(sub) if reanalyzed else ())
+        res = InstructResult(int(stamp_ns), grounding.text or (text or ""), grounding, detectors, mapped, uncovered,
+                             reanalyzed, spent, t, re_frames, tuple(sub) if reanalyzed else ())
         self.instructions.append(res)
         return res
 
@@ -204,6 +212,10 @@ class Pipeline:
         scan = frame.scan
         if scan is not None:
             run("occupancy", lambda: self.grid.update_scan(scan, robot))
+        if self.config.depth_obstacles and frame.depth_source is not None:  # the camera's layer, whatever detectors run
+            camera = robot @ frame.base_pose.inverse() @ frame.camera_pose
+            pts = run("obstacles", lambda: depth_points(frame.depth, frame.intrinsics, camera))
+            self.grid.update_depth(pts.obstacles, pts.floor)
         if self.policy.infers_behaviors:
             per_world = run("behavior", lambda: [(h, self.grounder.behaviors(grounding, h)) for h in hyps])
         else:

@@ -16,7 +16,7 @@ from ..planning.astar import path_distances
 from ..planning.executive import planning_mask
 from ..planning.goals import ViewGeometry, goal_near
 from ..planning.grid import OccupancyGrid
-from ..planning.policy import Candidate, aggregate, choose
+from ..planning.policy import Candidate, Commitment, aggregate, choose, choose_committed
 from ..transforms import Transform
 from .stages import PerWorld
 
@@ -31,8 +31,9 @@ class GoalPolicy:
     infers_behaviors = True
 
     def __init__(self, grid: OccupancyGrid, view: ViewGeometry | None = None,
-                 bumps: list[tuple[float, float]] | None = None) -> None:
+                 bumps: list[tuple[float, float]] | None = None, commitment: Commitment | None = None) -> None:
         self.grid = grid
+        self.commitment = commitment  # keep the target while gaining on it (planning.policy); None: plain argmax
         self.view = view or ViewGeometry()
         self.looked: list[tuple[float, float]] = []
         self.bumps = bumps if bumps is not None else []  # places the executive bumped into something
@@ -50,19 +51,25 @@ class GoalPolicy:
         res = self.grid.resolution
 
         def goal_of(o: WorldObject) -> tuple[float, float, float]:
-            return goal_near(o, rxy, self.grid, view=self.view, avoid=self._tried(o), blocked=blocked, reach=reach)
+            keep = self.commitment.goal_for(o) if self.commitment is not None else None
+            return goal_near(o, rxy, self.grid, view=self.view, avoid=self._tried(o), blocked=blocked, reach=reach,
+                             keep=keep)
 
         def distance(goal: tuple[float, float, float]) -> float:
             cell = self.grid.to_cell(goal[0], goal[1])
             steps = reach[cell] if self.grid.contains(goal[0], goal[1]) else -1
             return steps * res if steps >= 0 else UNREACHABLE_FACTOR * math.dist(rxy, goal[:2])
 
+        if self.commitment is not None:
+            return cands, choose_committed(cands, rxy, goal_of, distance, self.commitment)
         return cands, choose(cands, rxy, goal_of, distance)
 
     def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None) -> None:
         """Behaviors targeting ``xy`` are discounted by ``LOOKED_DISCOUNT`` from now on, and goals there
         avoid ``viewpoint``."""
         self.looked.append((float(xy[0]), float(xy[1])))
+        if self.commitment is not None:
+            self.commitment.release_near(xy, LOOKED_RADIUS_M)
         if viewpoint is not None:
             self.viewpoints.append(((float(xy[0]), float(xy[1])), (float(viewpoint[0]), float(viewpoint[1]))))
 
