@@ -250,23 +250,40 @@ def test_yaml_alias_bomb_is_refused_quickly(capsys, tmp_path):
     one_line_error(rc, err, "aliases expand")
 
 
-def test_ten_thousand_objects_validate_in_linear_time(tmp_path):
+def _grid_world(n: int) -> dict:
+    side = int(n ** 0.5) + 1
+    objs = [{"id": f"o{i}", "class": "ball", "pose": {"x": 2 + 1.5 * (i % side), "y": 2 + 1.5 * (i // side)}} for i in range(n)]
+    return {"format": "aptk-world/1", "name": "big", "environment": "outdoor",
+            "bounds": {"min": [0, 0], "max": [4 + 1.5 * side, 4 + 1.5 * side]}, "robot_start": {"x": 0.6, "y": 0.6},
+            "objects": objs}
+
+
+def test_many_objects_validate_in_linear_time():
     import yaml
 
     from toolkit.sim.world import parse_world_text
 
-    n, side = 10_000, 101
-    objs = [{"id": f"o{i}", "class": "ball", "pose": {"x": 2 + 1.5 * (i % side), "y": 2 + 1.5 * (i // side)}} for i in range(n)]
-    w = {"format": "aptk-world/1", "name": "big", "environment": "outdoor",
-         "bounds": {"min": [0, 0], "max": [4 + 1.5 * side, 4 + 1.5 * side]}, "robot_start": {"x": 0.6, "y": 0.6}, "objects": objs}
-    text = yaml.safe_dump(w)
+    n = 5_000  # 2,000 took 86 s before the spatial index (quadratic: 5,000 would take about 9 minutes)
+    text = yaml.safe_dump(_grid_world(n))
     t0 = time.process_time()
     world = parse_world_text(text, "big.yaml")
     world.relations()
-    assert time.process_time() - t0 < 30  # CPU seconds; about 2 s here (was past 120 s)
+    assert time.process_time() - t0 < 15  # CPU seconds; about 1 s here
     assert len(world.objects) == n
-    objs[-1]["pose"] = dict(objs[-2]["pose"])  # an overlap is still found
-    with pytest.raises(WorldSpecError, match=f"'o{n - 1}' overlaps 'o{n - 2}'"):
+
+
+def test_the_spatial_index_still_finds_overlaps():
+    import yaml
+
+    from toolkit.sim.world import parse_world_text
+
+    w = _grid_world(400)
+    w["objects"][-1]["pose"] = dict(w["objects"][-2]["pose"])
+    with pytest.raises(WorldSpecError, match="'o399' overlaps 'o398'"):
+        parse_world_text(yaml.safe_dump(w), "big.yaml")
+    w = _grid_world(400)
+    w["obstacles"] = [{"id": "wall", "type": "wall", "from": [0.5, 2.0], "to": [40.0, 2.0]}]  # through the first row
+    with pytest.raises(WorldSpecError, match="overlaps obstacle 'wall'"):
         parse_world_text(yaml.safe_dump(w), "big.yaml")
 
 
