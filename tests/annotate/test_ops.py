@@ -187,3 +187,17 @@ def test_queue_from_an_ingested_dataset(ws, grounder, tmp_path):
     p = propose(grounder, it["text"], it["context"])
     assert p["behavior"] is not None and p["groundings"]["0"]["perception"] == ["ball", "box"]
     assert {o["id"] for o in p["map"]["objects"]} == {o["id"] for o in ctx["objects"]}
+
+
+def test_corpus_build_leaves_annotated_examples_alone(ws, grounder):
+    """`aptk corpus build` writes corpus/base only: an annotated example is never overwritten by it."""
+    from toolkit.annotate import ops
+    from toolkit.annotate.queue import add_items
+    from toolkit.cli import main
+
+    it = add_items(ws, [("get the ball", None, "t")], default_context={"world": "kitchen"}, double_share=0.0)[0]
+    ops.save_example(ws, _user("ana"), it["id"], _proposal_doc(grounder, it), 0)
+    before = ws.example_path(it["id"]).read_bytes()
+    assert main(["corpus", "build", "--out", str(ws.base)]) == 0
+    assert ws.example_path(it["id"]).read_bytes() == before
+    assert sorted(p.name for p in ws.annotated.iterdir()) == [f"{it['id']}.json"]
