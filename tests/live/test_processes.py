@@ -54,7 +54,7 @@ def _aptk(args, timeout):
     return subprocess.run([sys.executable, "-m", "toolkit", *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
 
 
-def _live_task2(procs, tmp_path, *, inject: bool) -> tuple[dict, str]:
+def _live_task2(procs, tmp_path, *, inject: bool, extra: list[str] = ()) -> tuple[dict, str]:
     """The indoor world's second task, live in AP mode, recorded; returns the run's JSON and its output."""
     port = free_port()
     ep = f"tcp/127.0.0.1:{port}"
@@ -62,7 +62,7 @@ def _live_task2(procs, tmp_path, *, inject: bool) -> tuple[dict, str]:
     inj = procs.python(INJECT, "inject", ep, "30") if inject else None
     rec, js = tmp_path / "run.mcap", tmp_path / "run.json"
     run = procs.aptk(["live", "run", "--connect", ep, "--mode", "ap", "--instruction", TASK2, "--max-tasks", "1",
-                      "--record", str(rec), "--json", str(js), "--timeout", "150"], "pipeline")
+                      "--record", str(rec), "--json", str(js), "--timeout", "150", *extra], "pipeline")
     rc = run.wait(200)
     out = log_of(run)
     assert rc == 0, out
@@ -89,7 +89,8 @@ def test_second_task_completes_live_in_ap_with_a_corrupting_third_publisher(proc
 
 @pytest.mark.slow
 def test_the_recording_ingests_and_steps_again_to_the_same_run(procs, tmp_path):
-    _live_task2(procs, tmp_path, inject=False)
+    _live_task2(procs, tmp_path, inject=False, extra=["--rerun", str(tmp_path / "run.rrd")])
+    assert (tmp_path / "run.rrd").stat().st_size > 10_000  # the Rerun recording of the run
     rec = tmp_path / "run.mcap"
     r = _aptk(["ingest", str(rec), "--out", str(tmp_path / "ds"), "--quiet"], 120)
     assert r.returncode == 0, r.stderr

@@ -26,7 +26,7 @@ def register(sub) -> None:
     r.add_argument("--state", metavar="PATH", help="keep the robot's pose and clock here; a restart resumes from it")
     r.add_argument("--duration", type=float, default=None, help="stop after this many simulated seconds")
     r.add_argument("--fault", action="append", metavar="SENSOR:START:SECONDS", default=[],
-                   help="odometry or camera publishes nothing for SECONDS, START simulated seconds after the first /cmd_vel (tests; repeatable)")
+                   help="odometry or camera publishes nothing for SECONDS, START simulated seconds after the first moving /cmd_vel (tests; repeatable)")
     r.add_argument("--namespace", default="/", help="prefix of every key, as zenoh-bridge-ros2dds --namespace")
     r.set_defaults(func=cmd_robot)
 

@@ -22,6 +22,7 @@ from ..replay.compare import ap_ep_table
 from ..sim.world import load_world
 from .node import PipelineNode
 from .transport import ZenohTransport, free_port
+from ..resources import package_dir
 
 
 def start_robot(world: str, port: int, *, rate: float, camera_hz: float, seed: int = 0, extra: list[str] = (),
@@ -29,7 +30,7 @@ def start_robot(world: str, port: int, *, rate: float, camera_hz: float, seed: i
     cmd = [sys.executable, "-m", "toolkit", "live", "robot", "--world", world, "--listen", f"tcp/127.0.0.1:{port}",
            "--rate", str(rate), "--camera-hz", str(camera_hz), "--seed", str(seed), *extra]
     return subprocess.Popen(cmd, stdout=log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
-                            cwd=Path(__file__).resolve().parents[2], env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                            cwd=package_dir().parent, env={**os.environ, "PYTHONUNBUFFERED": "1"})
 
 
 def stop_process(p: subprocess.Popen, timeout_s: float = 10.0) -> int:
@@ -60,9 +61,7 @@ def run_mode(world_name: str, mode: str, out: Path, *, rate: float, camera_hz: f
                 rec.behavior, rec.target = task.behavior, task.target
                 if rec.success:
                     rec.success = task.behavior == "navigate" or grasped == task.target
-            entry = node.entry(time.monotonic() - t0)
-            entry["source"]["world"] = world.name
-            return entry
+            return node.entry(time.monotonic() - t0, world.name)
         finally:
             if t is not None:
                 t.close()

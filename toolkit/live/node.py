@@ -375,24 +375,21 @@ class PipelineNode:
         return {"config": self.config.to_dict(), "bounds": list(self.bounds), "sensing_range": self.sensing_range}
 
     # -- the result -----------------------------------------------------------------------------------
-    def entry(self, wall_s: float) -> dict:
+    def entry(self, wall_s: float, world: str | None = None) -> dict:
+        from ..replay.results import run_entry
+
         lat = np.asarray(self.gate.stats.latencies_s, float)
         c = self.latest.counters
-        return {
-            "mode": self.config.mode,
-            "source": {"kind": "live", "world": None, "dataset": None},
-            "config": self.config.to_dict(),
-            "table1": self.metrics.table1(),
-            "tasks": [t.to_dict() for t in self.metrics.tasks],
-            "stages": self.pipe.timer.summary() if self.pipe is not None else {},
-            "counts": {"cycles": self.metrics.frames, "dropped_frames": c.dropped_frames, "bad_messages": dict(c.bad),
-                       "received": dict(c.received), "commands_sent": self.gate.stats.sent,
-                       "held_s": round(self.gate.stats.stale_s, 3), "wall_s": round(wall_s, 3),
-                       "motion_s": self.metrics.motion_s, "distance_m": self.metrics.distance_m,
-                       "latency_p50_s": float(np.percentile(lat, 50)) if len(lat) else None,
-                       "latency_p99_s": float(np.percentile(lat, 99)) if len(lat) else None,
-                       "recorded_messages": self.recorder.messages if self.recorder else 0},
-            "grasped": list(self.grasped),
-            "events": list(self.events),
-            "detectors": [list(i.detectors) for i in self.pipe.instructions] if self.pipe is not None else [],
-        }
+        counts = {"cycles": self.metrics.frames, "dropped_frames": c.dropped_frames, "bad_messages": dict(c.bad),
+                  "received": dict(c.received), "commands_sent": self.gate.stats.sent,
+                  "held_s": round(self.gate.stats.stale_s, 3), "wall_s": round(wall_s, 3),
+                  "motion_s": self.metrics.motion_s, "distance_m": self.metrics.distance_m,
+                  "latency_p50_s": float(np.percentile(lat, 50)) if len(lat) else None,
+                  "latency_p99_s": float(np.percentile(lat, 99)) if len(lat) else None,
+                  "recorded_messages": self.recorder.messages if self.recorder else 0}
+        extra = {"grasped": list(self.grasped), "events": list(self.events)}
+        if self.pipe is None:  # stopped before the pipeline was built
+            return {"mode": self.config.mode, "source": {"kind": "live", "world": world, "dataset": None},
+                    "config": self.config.to_dict(), "table1": self.metrics.table1(), "tasks": [], "stages": {},
+                    "counts": counts, "detectors": [], **extra}
+        return run_entry("live", self.config, self.metrics, self.pipe, world=world, counts=counts, **extra)

@@ -13,7 +13,7 @@ arm's time (unfold, grasp, lift; the creep to grasp distance) on its own clock a
 object it grasped. The grasp succeeds as in the closed loop: an object of the asked class lies
 ahead (within 45 degrees) no farther than ``MAX_APPROACH_M``.
 
-``faults``: (sensor, start, seconds) windows, counted from the first ``/cmd_vel``, in which odometry
+``faults``: (sensor, start, seconds) windows, counted from the first moving ``/cmd_vel``, in which odometry
 (with its ``/tf``) or the camera publishes nothing, to test the pipeline's stale-sensor stop.
 
 ``state_path``: the true pose, odometry and clock are saved there (atomically, twice a second) and
@@ -67,7 +67,7 @@ class RobotNode:
         self.deadman_ns = int(deadman_s * 1e9)
         self.state_path = Path(state_path) if state_path else None
         self.stats = RobotStats()
-        # (sensor, start, end) in ns after the first /cmd_vel: that sensor publishes nothing meanwhile (tests)
+        # (sensor, start, end) in ns after the first moving /cmd_vel: that sensor publishes nothing meanwhile (tests)
         self.faults = [(k, int(a * 1e9), int((a + d) * 1e9)) for k, a, d in faults]
         self._first_cmd_ns: int | None = None
         self._lock = threading.Lock()
@@ -98,7 +98,7 @@ class RobotNode:
             return self._bad("non_finite")
         with self._lock:
             self._cmd, self._cmd_ns = (v, w), self.sim.clock_ns
-            if self._first_cmd_ns is None:
+            if self._first_cmd_ns is None and (v or w):
                 self._first_cmd_ns = self.sim.clock_ns
             self.stats.cmd_vel += 1
 
@@ -243,13 +243,17 @@ class RobotNode:
     # -- state --------------------------------------------------------------------------------------
     def _save(self) -> None:
         s = self.sim
-        write_json_atomic(self.state_path, {"world": self.world.name, "true": list(s._true), "odom": list(s._odom),
+        tp, op = s.true_pose, s.odom_pose
+        write_json_atomic(self.state_path, {"world": self.world.name,
+                                            "true": [tp.translation[0], tp.translation[1], tp.yaw],
+                                            "odom": [op.translation[0], op.translation[1], op.yaw],
                                             "clock_ns": s.clock_ns, "wall_time": time.time(), "rate": self.rate})
 
     def _resume(self, d: dict) -> None:
         if d.get("world") != self.world.name:
             return
         s = self.sim
+        # the simulator has no pose setter: its planar state is (x, y, yaw) lists, as the recorder uses them
         s._true, s._odom = [float(v) for v in d["true"]], [float(v) for v in d["odom"]]
         gap = max(0.0, time.time() - float(d["wall_time"])) * float(d.get("rate", self.rate))
         s.clock_ns = int(d["clock_ns"]) + int(gap * 1e9)
