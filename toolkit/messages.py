@@ -9,11 +9,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import StrEnum
 from functools import cached_property
-from typing import Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
 
 from .transforms import Transform
+
+if TYPE_CHECKING:  # planning imports these messages; the annotation alone needs the policy's type
+    from .planning.policy import Candidate
 
 
 @dataclass(frozen=True)
@@ -218,7 +221,7 @@ class StepResult:
     frame_index: int = -1
     robot_pose: Transform | None = None  # map <- base_link the step worked in (the top particle's estimate)
     hypotheses: tuple[WorldHypothesis, ...] = ()  # every particle's world, as behavior inference saw it
-    candidates: tuple[Any, ...] = ()  # the policy's best candidates (planning.policy.Candidate), best first
+    candidates: tuple[Candidate, ...] = ()  # the policy's best candidates, best first
     score: float = 0.0  # the chosen candidate's policy score
     detected_objects: int = 0  # objects seen (not language-predicted) in the top world
     predicted_objects: int = 0  # language-hypothesized objects in the top world
