@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import re
 from functools import lru_cache
-from pathlib import Path
 
 from ..classes import BEHAVIOR_TYPES
 from ..errors import AptkError

@@ -26,6 +26,7 @@ from ..atomic import replace_dir, write_json_atomic
 from .ops import training_docs
 from .queue import now
 from .store import AnnotateError, Index, Workspace
+from ..resources import package_dir
 
 STATE = "retrain.json"
 DEFAULT_FOLDS = 3
@@ -114,7 +115,7 @@ class Retrainer:
         cmd = [sys.executable, "-m", "toolkit.cli", *args]
         env = {**os.environ, "CI": "1"}  # no progress bars in the child's output
         self._proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                                      cwd=str(Path(__file__).resolve().parents[2]))
+                                      cwd=str(package_dir().parent))
         out, err = self._proc.communicate()
         rc = self._proc.returncode
         self._proc = None
