@@ -100,7 +100,6 @@ def test_stopped_early_keeps_the_models(tmp_path, grounder):
     assert m.get() is g and digest(models) == before
 
 
-@pytest.mark.slow
 def test_failed_training_keeps_the_models(tmp_path, grounder):
     from toolkit.annotate.propose import Models
     from toolkit.annotate.retrain import Retrainer
