@@ -177,11 +177,12 @@ def _check_value(r: _Reader, name: str, v: Any, path: tuple) -> Any:
 
 
 def _config_fields(r: _Reader, d: Any, path: tuple) -> dict:
-    names = [f.name for f in dataclasses.fields(RunConfig)]
-    r.mapping(d, path, [n for n in names])
+    if not isinstance(d, dict):
+        r.fail(path, f"expected a mapping of RunConfig fields, got {type(d).__name__}")
     for k in d:
         if k in RESERVED:
             r.fail(path + (k,), f"set {k} with the top-level '{RESERVED[k]}:' list, not here")
+    r.mapping(d, path, [f.name for f in dataclasses.fields(RunConfig) if f.name not in RESERVED])
     return d
 
 
