@@ -19,6 +19,7 @@ BENCHES = (
     "bench.pipeline_particles",
     "bench.pipeline_crossover",  # re-prices bench/results/pipeline_paired.json (bench.pipeline_paired: hours, run apart)
     "bench.annotate_server",
+    "bench.sweep_throughput",
 )
 
 
