@@ -273,12 +273,12 @@ def main() -> None:
         if args.full_sim:
             n_frames = int(args.size_gb * 1e9 / frame_bytes)
             record_run(world, big, fmt="ros1", width=args.width, height=args.height, max_frames=n_frames,
-                       duration_s=n_frames / 15.0 + 1, quiet=True)
+                       duration_s=n_frames / 15.0 + 1, quiet=True, force=True)
             base = big
             loops = 1
         else:
             record_run(world, base, fmt="ros1", width=args.width, height=args.height, max_frames=args.base_frames,
-                       duration_s=args.base_frames / 15.0 + 1, quiet=True)
+                       duration_s=args.base_frames / 15.0 + 1, quiet=True, force=True)
             loops = _loop_bag(base, big, int(args.size_gb * 1e9))
         make_s = time.perf_counter() - t0
         size = big.stat().st_size

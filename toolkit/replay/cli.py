@@ -170,6 +170,10 @@ def check_outputs(args) -> None:
     from ..atomic import check_output_path
 
     if getattr(args, "json", None):
+        if Path(args.json).suffix == ".parquet":
+            from ..errors import ConfigError
+
+            raise ConfigError(f"--json {args.json}: give the JSON path; the Parquet file is written beside it")
         check_output_path(args.json, what="--json")
         check_output_path(Path(args.json).with_suffix(".parquet"), what="--json (its Parquet file)")
     if getattr(args, "rerun", None):
