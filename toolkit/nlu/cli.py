@@ -189,18 +189,31 @@ def _validate(args) -> int:
     return 0 if not rep["errors"] else 1
 
 
+BUILD_MANIFEST = ".aptk-build-manifest"  # no .json suffix: the corpus loaders read *.json
+
+
 def _build(args) -> int:
+    from ..atomic import write_json_atomic
     from .build import read_source
     from .corpus import BASE_DIR, CORPUS_DIR, save_corpus
 
     src = Path(args.source) if args.source else CORPUS_DIR / "source" / "base.txt"
     entries = read_source(src)
     out = Path(args.out) if args.out else BASE_DIR
+    # only files an earlier build wrote (listed in its manifest) are removed when their entry is gone;
+    # other *.json files in the folder are a user's and stay
+    manifest = out / BUILD_MANIFEST
+    try:
+        before = set(json.loads(manifest.read_text(encoding="utf-8")).get("files", [])) if manifest.is_file() else set()
+    except (ValueError, AttributeError):
+        before = set()
     n = save_corpus(entries, out)
-    stale = [p for p in out.glob("*.json") if p.stem not in {e.id for e in entries}]
-    for p in stale:
-        p.unlink()
-    print(f"wrote {n} corpus files to {out}" + (f" (removed {len(stale)} stale)" if stale else ""))
+    now = {f"{e.id}.json" for e in entries}
+    stale = sorted(f for f in before - now if (out / f).is_file() and "/" not in f)
+    for f in stale:
+        (out / f).unlink()
+    write_json_atomic(manifest, {"source": str(src), "files": sorted(now)})
+    print(f"wrote {n} corpus files to {out}" + (f" (removed {len(stale)} this build wrote before)" if stale else ""))
     return 0
 
 
