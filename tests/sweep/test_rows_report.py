@@ -94,3 +94,18 @@ def test_report_is_one_self_contained_page(sweep):
     assert str(out / "logs" / f"{bad.key}.log") in html
     assert f"--rerun {bad.key}.rrd" in html
     assert "seeds: 0-2" in html  # the spec itself
+
+
+def test_a_folder_that_is_not_a_sweep_is_never_written_into(tmp_path):
+    from toolkit.sweep.runner import SweepError
+
+    s = parse_spec_text(SPEC, str(tmp_path / "spec.yaml"), base=tmp_path)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    with pytest.raises(SweepError, match="not a sweep folder and not empty"):
+        prepare(s, mine)
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(SweepError, match="not a folder"):
+        prepare(s, tmp_path / "afile")

@@ -140,3 +140,7 @@ def test_replay_episodes_run_the_open_loop_replay_of_a_dataset(tmp_path, capsys)
     assert json.loads(ok["detectors_json"]) == [["ball", "box"]]
     assert json.loads(ok["counts_json"])["perception_hz"] == 3.0
     assert bad["error_type"] == "DatasetError"
+    from toolkit.sweep.report import build_report
+
+    page = build_report(out)
+    assert "<h2>Replays</h2>" in page and str(tmp_path / "ds") in page

@@ -78,6 +78,7 @@ def test_key_covers_the_runconfig_defaults():
     ("closed_loop: {worlds: [indoor-controlled]}\nseeds: 5-2\n", 2, ["seeds", "ends before it starts"]),
     ("closed_loop: {worlds: [indoor-controlled]}\nconfig: {seed: 3}\n", 2, ["config.seed", "seeds:"]),
     ("closed_loop: {worlds: [indoor-controlled]\nmodes: [ap]\n", 2, ["not valid YAML"]),
+    ("closed_loop: {worlds: [indoor-controlled]}\nconfig: {compute: husky-2091}\n", 2, ["config.compute", "husky-2091"]),
 ])
 def test_spec_errors_name_field_and_line(text, line, words):
     with pytest.raises(SpecError) as ei:

@@ -1,9 +1,9 @@
 """``aptk sweep report``: one self-contained HTML page (plots embedded as PNG) about a sweep's rows.
 
-Sections: what ran; success rates per family and mode with Wilson 95% intervals; paired AP/EP task-time
+Sections: what ran; closed-loop success rates per family and mode with Wilson 95% intervals; paired AP/EP task-time
 ratios per world (AP and EP of the same world, seed and varied fields) with bootstrap 95% intervals of the
 median; task-time distributions; the slowest and the failed episodes with the commands that rerun each
-one alone (and record it for Rerun); the spec.
+one alone (and record it for Rerun); the replays of datasets; the spec.
 """
 
 from __future__ import annotations
@@ -59,8 +59,9 @@ def _group(df: pd.DataFrame) -> pd.Series:
 
 
 def success_section(ok: pd.DataFrame) -> str:
+    ok = ok[ok["kind"] == "closed_loop"]
     if ok.empty:
-        return "<p>No finished episodes yet.</p>"
+        return "<p>No finished closed-loop episode yet.</p>"
     ok = ok.assign(group=_group(ok))
     body, bars = [], []
     for (g, m), d in ok.groupby(["group", "mode"], sort=True):
@@ -173,6 +174,18 @@ def times_section(ok: pd.DataFrame) -> str:
     return _table(["task, family, mode", "completed", "median s", "min s", "max s"], body) + _png(fig)
 
 
+def replay_section(ok: pd.DataFrame) -> str:
+    d = ok[ok["kind"] == "replay"]
+    if d.empty:
+        return "<p>No replay in this sweep.</p>"
+    body = []
+    for r in d.sort_values(["dataset", "mode", "seed"]).itertuples():
+        c = json.loads(r.counts_json or "{}")
+        body.append([_esc(r.dataset), _esc(r.mode.upper()), str(r.seed), str(r.cycles), _fmt(c.get("log_s"), 1),
+                     _fmt(r.perception_loop_period_s, 3), str(r.detections), _fmt(r.wall_s, 1)])
+    return _table(["dataset", "mode", "seed", "frames processed", "log s", "loop period s", "detected objects", "wall s"], body)
+
+
 def _commands(sweep_dir: Path, key: str) -> str:
     d = shlex.quote(str(sweep_dir))
     return (f"<code>aptk sweep episode {_esc(d)} {key}</code><br>"
@@ -225,6 +238,7 @@ def build_report(sweep_dir: Path) -> str:
         "<h2>Success rates per family and mode</h2>", success_section(ok),
         "<h2>Paired AP/EP ratios per world</h2>", ratio_section(ok),
         "<h2>Task times</h2>", times_section(ok),
+        "<h2>Replays</h2>", replay_section(ok),
         "<h2>Slowest episodes</h2>", episodes_section(df, sweep_dir, labels, failed=False),
         "<h2>Failed episodes</h2>", episodes_section(df, sweep_dir, labels, failed=True),
         f"<h2>Spec</h2><p><code>{_esc(meta.get('spec'))}</code></p><pre>{_esc(spec_text)}</pre>",
