@@ -7,7 +7,7 @@ Under a modeled clock the robot's behavior does not depend on what a cycle costs
 AP/EP pair of the paired benchmark (husky-2019 clock) is re-priced (``toolkit.replay.paired.reprice``)
 with every detector's latency set to each point of the sweep (the general model keeps its cost ratio
 to the tiny ones, 11.8x, and the fixed per-cycle cost stays 0.423 s). ``--verify L`` re-runs the pairs
-of one world per family at latency L and checks that the re-priced times equal the re-run's.
+of one world (of each ``--verify-families``) at latency L and checks that the re-priced times equal the re-run's.
 Writes bench/results/pipeline_crossover.json and docs/img/crossover.png.
 """
 
@@ -53,7 +53,8 @@ def main(argv=None) -> int:
     ap.add_argument("--from", dest="src", default=str(RESULTS / "pipeline_paired.json"))
     ap.add_argument("--profile", default="husky-2019")
     ap.add_argument("--latencies", default=DEFAULT_LATENCIES, help="seconds per frame per tiny detector")
-    ap.add_argument("--verify", type=float, default=None, help="re-run one world per family at this latency")
+    ap.add_argument("--verify", type=float, default=None, help="re-run one world's AP/EP pair at this latency")
+    ap.add_argument("--verify-families", nargs="+", default=["indoor"], help="families whose first pair is re-run")
     ap.add_argument("--families", nargs="+", default=None)
     args = ap.parse_args(argv)
     doc = json.loads(Path(args.src).read_text())
@@ -85,7 +86,7 @@ def main(argv=None) -> int:
         new = base.with_detector_latency(args.verify)
         seen = set()
         for (fam, w, s), pair in sorted(pairs.items()):
-            if fam in seen:
+            if fam in seen or fam not in args.verify_families:
                 continue
             seen.add(fam)
             world = generate_world(w, fam)

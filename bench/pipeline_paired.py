@@ -71,6 +71,8 @@ def main(argv=None) -> int:
     ap.add_argument("--particles", type=int, default=None, help="default: 10 indoors, 20 outdoors (the paper)")
     ap.add_argument("--tag", default="", help="results file suffix: bench/results/pipeline_paired-TAG.json")
     ap.add_argument("--rerun", action="store_true", help="run episodes already stored again (default: keep them)")
+    ap.add_argument("--merge", nargs="+", default=[], metavar="JSON",
+                    help="first merge the episodes of these result files (parts run in parallel with --tag)")
     ap.add_argument("--summary", action="store_true", help="run nothing: summarize the episodes stored for this configuration")
     args = ap.parse_args(argv)
     if args.summary:
@@ -78,6 +80,10 @@ def main(argv=None) -> int:
     out = RESULTS / (f"pipeline_paired-{args.tag}.json" if args.tag else "pipeline_paired.json")
     doc = json.loads(out.read_text()) if out.is_file() else {"episodes": {}}
     key = config_key(args)
+    for part in args.merge:
+        other = json.loads(Path(part).read_text())
+        doc["episodes"].update(other["episodes"])
+        doc.setdefault("commands", []).extend(other.get("commands", []))
     if not args.summary:
         cmd = "python -m bench.pipeline_paired " + " ".join(argv if argv is not None else __import__("sys").argv[1:])
         doc.setdefault("commands", []).append(cmd)  # the protocol may be run in parts
