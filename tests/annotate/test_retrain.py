@@ -76,6 +76,13 @@ def test_retrain_from_the_app(tmp_path, grounder):
         assert set(st["before"]["models"]) == set(st["after"]["models"]) == {"perception", "annotation", "behavior"}
         new = c.get("/api/config", headers=auth(ana)).json()["models"]
         assert new != old and consistent(models) == {new}  # the app serves the models it just trained
+        # a second retraining knows the figures of the models in use: no second "before" evaluation
+        c.post("/api/retrain", json={"folds": 2, "evaluate": False}, headers=auth(rev))
+        t0 = time.time()
+        while c.get("/api/retrain", headers=auth(ana)).json()["state"] == "running" and time.time() - t0 < 240:
+            time.sleep(0.5)
+        st2 = c.get("/api/retrain", headers=auth(ana)).json()
+        assert st2["state"] == "done" and st2["stages"] == ["train"] and st2["before"] == st["after"]
     train_set = {p.stem for p in (ws.meta / "train-set").glob("*.json")}
     assert eid in train_set and len(train_set) == SMALL + 1
 

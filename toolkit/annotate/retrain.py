@@ -13,7 +13,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -33,14 +32,14 @@ DEFAULT_FOLDS = 3
 EXPECTED_S = {"eval-before": 60.0, "train": 25.0, "eval-after": 60.0}
 
 
-def write_training_set(ws: Workspace, index: Index, *, include_submitted: bool = False) -> tuple[Path, str, int]:
+def write_training_set(ws: Workspace, index: Index, *, include_submitted: bool = False, name: str = "train-next") -> tuple[Path, str, int]:
     """(folder, version hash, count): the examples that train, as one corpus folder, replaced whole."""
     docs = training_docs(index, include_submitted=include_submitted)
     if not docs:
         raise AnnotateError("nothing to train on: the workspace has no base or approved examples")
     h = hashlib.sha256()
-    out = ws.meta / "train-set"
-    tmp = Path(tempfile.mkdtemp(prefix=".train-set.tmp-", dir=ws.meta))
+    out = ws.meta / name
+    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=ws.meta))
     for d in docs:
         blob = json.dumps(d, sort_keys=True)
         h.update(blob.encode())
@@ -131,32 +130,35 @@ class Retrainer:
         expected = {**EXPECTED_S, **prev.get("durations", {})}
         st: dict = {"state": "running", "started": now(), "model_dir": str(self.model_dir), "expected": expected,
                     "durations": dict(prev.get("durations", {})), "before": None, "after": None, "error": None}
+        # annotate/train-set is the set the models in use were trained on (once a retraining finished);
+        # in_use_cv its cross-validated figures, carried from run to run until the models change
+        in_use = self.ws.meta / "train-set"
+        in_use_cv = prev.get("in_use_cv")
         try:
-            train_dir, version, n = write_training_set(self.ws, self.index, include_submitted=include_submitted)
+            next_dir, version, n = write_training_set(self.ws, self.index, include_submitted=include_submitted)
             st.update(corpus_version=version, examples=n)
-            before_known = prev.get("after") if prev.get("state") == "done" and prev.get("after") else None
-            stages = (["eval-before"] if evaluate and before_known is None else []) + ["train"] + (["eval-after"] if evaluate else [])
+            stages = (["eval-before"] if evaluate and in_use_cv is None else []) + ["train"] + (["eval-after"] if evaluate else [])
             st["stages"] = stages
+            st["before"] = in_use_cv
             for stage in stages:
                 st.update(stage=stage, stage_started_s=time.time())
                 self._save(st)
                 t0 = time.time()
                 if stage == "eval-before":
-                    base = self.ws.meta / "train-before"
-                    src = prev.get("train_set") if prev.get("train_set") and Path(prev["train_set"]).is_dir() else str(self.ws.base)
-                    shutil.rmtree(base, ignore_errors=True)
-                    st["before"] = self._child(["nlu", "eval", "--corpus", src, "--folds", str(folds), "--json", "--quiet"], st)
+                    src = in_use if in_use.is_dir() else self.ws.base
+                    st["before"] = in_use_cv = self._child(["nlu", "eval", "--corpus", str(src), "--folds", str(folds), "--json", "--quiet"], st)
                 elif stage == "train":
-                    st["training"] = self._child(["nlu", "train", "--corpus", str(train_dir), "--out", str(self.model_dir), "--json", "--quiet"], st)
+                    st["training"] = self._child(["nlu", "train", "--corpus", str(next_dir), "--out", str(self.model_dir), "--json", "--quiet"], st)
+                    replace_dir(next_dir, in_use)
+                    in_use_cv = None
                     if self.on_models is not None:
                         self.on_models()
                 else:
-                    st["after"] = self._child(["nlu", "eval", "--corpus", str(train_dir), "--folds", str(folds), "--json", "--quiet"], st)
+                    st["after"] = in_use_cv = self._child(["nlu", "eval", "--corpus", str(in_use), "--folds", str(folds), "--json", "--quiet"], st)
                 st["durations"][stage] = round(time.time() - t0, 1)
-            if st["before"] is None and before_known is not None:
-                st["before"] = before_known
-            st.update(state="done", finished=now(), train_set=str(train_dir), progress=1.0)
+            st.update(state="done", finished=now(), train_set=str(in_use), progress=1.0)
         except Exception as e:  # noqa: BLE001 - any failure is reported on the page; the old models stay
             st.update(state="failed", finished=now(), error=str(e))
+        st["in_use_cv"] = in_use_cv
         self._save(st)
         return st
