@@ -65,6 +65,7 @@ def test_mapping_a_recorded_dataset_with_ground_truth_boxes(dataset):
     assert all(np.isfinite(r["target"]["nll_per_frame"]))
 
 
+@pytest.mark.slow  # the trained bank over the dataset in a child process: 17-30 s here
 def test_map_eval_cli(dataset):
     if not (ROOT / "models" / "detectors" / "bank.yaml").is_file() or not (ROOT / "models" / "nlu").is_dir():
         pytest.skip("trained detectors (models/detectors/bank.yaml) or language models (models/nlu) not built yet")
