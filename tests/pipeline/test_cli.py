@@ -30,6 +30,7 @@ def test_user_errors_are_one_line_messages(tmp_path, capsys):
     assert "Traceback" not in capsys.readouterr().err
 
 
+@pytest.mark.slow  # two trained closed loops: 15-50 s here
 @pytest.mark.skipif(not HAVE_MODELS, reason="needs the trained detector bank (models/detectors) and language models (models/nlu)")
 def test_aptk_run_both_modes_writes_json_parquet_and_rrd(tmp_path, capsys):
     import pandas as pd
@@ -58,3 +59,9 @@ def test_aptk_run_both_modes_writes_json_parquet_and_rrd(tmp_path, capsys):
     ents = rrd_entities(rrd)
     assert "/ap/world/objects" in ents and "/ep/world/objects" in ents and "/ap/world/truth" in ents
     assert main(["compare", str(j)]) == 0
+
+
+def test_aptk_run_names_an_unknown_compute_profile(capsys):
+    assert main(["run", "--world", "indoor-controlled", "--compute", "husky-2091", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "husky-2091" in err and "husky-2019" in err and "Traceback" not in err and err.count("\n") == 1
