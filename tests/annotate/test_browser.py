@@ -199,3 +199,32 @@ def test_screenshot_of_the_main_page(live, page_of, tokens, queued):
     page.wait_for_selector("#queue-list .item:has-text('<b>box</b>')")
     assert page.locator("#queue-list b, #queue-list img").count() == 0
     assert page.errors == []
+
+
+def test_agreement_page_and_adjudication(ws, tokens, grounder, page_of):
+    from toolkit.annotate import ops
+    from toolkit.annotate.propose import propose
+    from toolkit.annotate.queue import add_items
+    from toolkit.annotate.users import User
+
+    it = add_items(ws, [("get the ball", None, "d")], default_context={"world": "kitchen"}, double_share=1.0)[0]
+    p = propose(grounder, it["text"], it["context"])
+    doc = {k: p[k] for k in ("text", "tree", "context", "groundings")}
+    ops.save_example(ws, User("ana", "annotator"), it["id"], doc, 0)
+    ops.save_example(ws, User("bob", "annotator"), it["id"], doc, 0)  # bob's own version, same as ana's
+    with LiveServer(ws, free_port()) as srv:
+        page = page_of(srv, tokens["rev"])
+        page.click("#nav button[data-view='agreement']")
+        row = page.locator("#agree-table tr[data-layer='behavior']")
+        expect(row).to_contain_text("100.0%")
+        expect(row).to_contain_text("1.000")
+        page.click("#agree-items .item")  # to the side-by-side view of the two versions
+        expect(page.locator(".adjudicate .version")).to_have_count(2)
+        page.click(".adjudicate .version[data-user='bob'] button")
+        expect(page.locator("#ed-id")).to_have_text(it["id"])
+        page.click("#btn-submit")
+        assert wait_for(lambda: stored(ws, it["id"])["origin"]["version"] == 2)
+        o = stored(ws, it["id"])["origin"]
+        assert o["annotator"] == "ana" and o["edited_by"] == "rev"
+        assert not ws.double_path(it["id"], "rev").exists()  # the adjudication edits the example, not a third version
+        assert page.errors == []
