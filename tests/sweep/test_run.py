@@ -96,6 +96,46 @@ def test_sigkill_mid_sweep_then_resume_runs_every_episode_exactly_once(tmp_path)
     assert res.returncode == 0 and "ran 0 episode(s)" in res.stdout
 
 
+def _pool_workers(pid: int) -> list[psutil.Process]:
+    return [c for c in psutil.Process(pid).children(recursive=True)
+            if "spawn_main" in " ".join(c.cmdline()) and "resource_tracker" not in " ".join(c.cmdline())]
+
+
+@pytest.mark.slow
+def test_a_killed_worker_requeues_its_episodes_then_makes_error_rows(tmp_path):
+    """The OOM killer's view of a sweep: a pool worker SIGKILLed mid-episode. The first time its episodes go
+    back to the queue; episodes in the pool when it breaks twice become WorkerDied rows; --retry-failed
+    reruns them."""
+    spec = write_spec(tmp_path, "closed_loop:\n  worlds: [indoor-controlled, outdoor-exploratory]\nmodes: [ap, ep]\n"
+                                f"config: {{{CLOCK}max_cycles: 1}}\n")
+    out = tmp_path / "sw"
+    proc = subprocess.Popen(_sweep_cmd(spec, out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    while not rows.row_files(out) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    killed = []
+    for _ in range(2):
+        while proc.poll() is None and time.monotonic() < deadline:
+            ws = [w for w in _pool_workers(proc.pid) if w.pid not in killed]
+            if ws:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, proc.communicate()
+        ws[0].kill()
+        killed.append(ws[0].pid)
+        psutil.wait_procs(ws[:1], timeout=20)
+    stdout, stderr = proc.communicate(timeout=400)
+    assert proc.returncode == 1, stdout + stderr
+    df = pd.read_parquet(out / rows.RESULTS)
+    died = df[df["error_type"] == "WorkerDied"]
+    assert len(df) == 4 and 1 <= len(died) <= 2 and df[df["error_type"] != "WorkerDied"]["error"].isna().all()
+    assert "died 2 times" in died["error"].iloc[0]
+    res = subprocess.run(_sweep_cmd(spec, out, "--retry-failed"), capture_output=True, text=True, timeout=400)
+    assert res.returncode == 0, res.stdout + res.stderr
+    df = pd.read_parquet(out / rows.RESULTS)
+    assert len(df) == 4 and df["error"].isna().all()
+
+
 # Fields that depend on where and when an episode ran; with the measured clock also every time the clock
 # charged (the wall time of this machine's work), so only the behavior is compared then.
 MEASURED_TIME_FIELDS = ("behavior_inference_s_per_world", "perception_loop_period_s", "past_observation_analysis_s",

@@ -24,6 +24,7 @@ from .spec import Episode
 THREAD_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
 
 OnResult = Callable[[EpisodeResult], None]
+CRASHES = 2  # an episode in a pool that broke this many times is an error row
 
 
 class ExecutorError(AptkError):
@@ -83,8 +84,13 @@ class LocalPool:
         return self._pool
 
     def run(self, episodes: Iterable[Episode], models: str, on_result: OnResult) -> None:
+        """When a worker dies (a crash, the OOM killer) the pool breaks and every episode in it fails
+        with it, the one that ran and those queued beside it alike: they all go back to the queue on a
+        fresh pool, and an episode that was in the pool when it broke ``CRASHES`` times becomes an
+        error row."""
         todo = iter(episodes)
         inflight: dict[cf.Future, Episode] = {}
+        crashes: dict[str, int] = {}
         cap = 2 * self.workers
         while True:
             while len(inflight) < cap:
@@ -95,6 +101,7 @@ class LocalPool:
             if not inflight:
                 return
             done, _ = cf.wait(inflight, return_when=cf.FIRST_COMPLETED)
+            retry: list[Episode] = []
             broken = False
             for fut in done:
                 ep = inflight.pop(fut)
@@ -102,10 +109,17 @@ class LocalPool:
                     res = fut.result()
                 except cf.process.BrokenProcessPool:
                     broken = True
-                    res = lost_result(ep, "the worker process died while running this episode (crash or out of memory)")
+                    crashes[ep.key] = crashes.get(ep.key, 0) + 1
+                    if crashes[ep.key] < CRASHES:
+                        retry.append(ep)
+                        continue
+                    res = lost_result(ep, f"a worker process died {CRASHES} times while this episode was in the pool "
+                                          "(a crash or the out-of-memory killer)")
                 on_result(res)
-            if broken:  # the rest of the queue never started on the dead pool: run it on a fresh one
-                todo = _chain(list(inflight.values()), todo)
+            if broken:  # everything still in the broken pool goes back to the queue
+                for ep in inflight.values():
+                    crashes[ep.key] = crashes.get(ep.key, 0) + 1
+                todo = _chain(retry + list(inflight.values()), todo)
                 inflight.clear()
                 self._pool.shutdown(wait=False, cancel_futures=True)
                 self._pool = None
