@@ -88,7 +88,8 @@ def info_problems(info: Any) -> list[str]:
     for k in ("max_depth_skew_ns", "max_pose_skew_ns", "max_scan_skew_ns"):
         if k in pol and not _is(pol[k], _INT):
             out.append(f"sync.policy.{k} should be an integer")
-    for frame, pose in ((info.get("static_tf") or {}).get("base_link") or {}).items() if isinstance((info.get("static_tf") or {}).get("base_link") or {}, dict) else [("base_link", None)]:
+    base_tf = (info.get("static_tf") or {}).get("base_link") or {}
+    for frame, pose in base_tf.items() if isinstance(base_tf, dict) else [("base_link", None)]:
         if not (isinstance(pose, list) and len(pose) == 7 and all(_is(x, _NUM) for x in pose)):
             out.append(f"static_tf.base_link.{frame} should be 7 numbers (x, y, z, qx, qy, qz, qw)")
     return out

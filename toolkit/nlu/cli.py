@@ -115,7 +115,9 @@ def _eval(args) -> int:
     from .train import DEFAULT_PER_ENTRY, cross_validate
 
     base = _load_base(args.corpus)
-    r = cross_validate(base, folds=args.folds, per_entry=DEFAULT_PER_ENTRY if args.augment is None else args.augment, seed=args.seed, quiet=args.quiet or args.json, beam=args.beam)
+    per_entry = DEFAULT_PER_ENTRY if args.augment is None else args.augment
+    r = cross_validate(base, folds=args.folds, per_entry=per_entry, seed=args.seed, quiet=args.quiet or args.json,
+                       beam=args.beam)
     if args.json:
         print(json.dumps(r))
         return 0

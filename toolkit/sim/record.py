@@ -201,7 +201,8 @@ def record_run(world: WorldSpec, out_path: str | Path, *, route: RouteSpec | Non
     _check_settings(camera_hz, odom_hz, lidar_hz, width, height, speed, duration_s, max_frames, lighting, jpeg_quality)
     out = check_record_output(out_path, fmt, force)
     route = route if route is not None else RouteSpec(waypoints=tuple(world.route))
-    instr = [i if isinstance(i, Instruction) else Instruction(float(i[0]), str(i[1])) for i in (instructions if instructions is not None else world.instructions)]
+    given = instructions if instructions is not None else world.instructions
+    instr = [i if isinstance(i, Instruction) else Instruction(float(i[0]), str(i[1])) for i in given]
     instr.sort(key=lambda i: i.t_s)
 
     ss = np.random.SeedSequence([int(seed), 7])

@@ -446,7 +446,8 @@ def _object_specs(ck: _Checker, d: dict, claim, *, n_obstacles: int) -> tuple[di
         pose = _pose(ck, od.get("pose"), p + ("pose",), required=parent is None)
         if "size" in od:
             if not BY_NAME[cls].resizable:
-                ck.fail(p + ("size",), f"class {cls!r} has a fixed size {BY_NAME[cls].size}; only {sorted(c for c in CLASS_NAMES if BY_NAME[c].resizable)} take a size")
+                resizable = sorted(c for c in CLASS_NAMES if BY_NAME[c].resizable)
+                ck.fail(p + ("size",), f"class {cls!r} has a fixed size {BY_NAME[cls].size}; only {resizable} take a size")
             size = ck.get(od, p, "size", ("vec", 3))
             if min(size) <= 0.05:
                 ck.fail(p + ("size",), "sizes must be above 0.05 m")
