@@ -220,3 +220,17 @@ def test_search_stats_export(client, ws, tokens):
     r = client.get("/api/examples?relation=inside&status=base", headers=t).json()
     assert r["total"] >= 1 and all("inside" in e["relations"] for e in r["examples"])
     assert client.get("/api/export.jsonl", headers=t).content == b""  # nothing approved yet
+
+
+def test_an_example_without_a_world_trains_perception_and_annotation(client, ws, tokens, queued):
+    """Words no corpus world fits ("pick the mug up from the box"): saved without a context, no behavior layer."""
+    r = client.post("/api/queue", json={"text": "pick the mug up from the box"}, headers=auth(tokens["ana"]))
+    eid = r.json()["items"][0]["id"]
+    p = client.post("/api/propose", json={"text": "pick the mug up from the box", "context": {}}, headers=auth(tokens["ana"])).json()
+    assert "map" not in p and all("behavior" not in g for g in p["groundings"].values())
+    assert p["groundings"]["0"]["perception"] == ["box", "mug"]
+    r = client.put(f"/api/examples/{eid}", json={"example": example_from(p, eid), "version": 0}, headers=auth(tokens["ana"]))
+    assert r.status_code == 200, r.text
+    from toolkit.nlu.validate import validate_corpus
+
+    assert validate_corpus(ws.annotated)["errors"] == []

@@ -192,6 +192,10 @@ def test_screenshot_of_the_main_page(live, page_of, tokens, queued):
     out = ARTIFACTS / "annotate-main.png"
     page.screenshot(path=str(out))
     assert out.stat().st_size > 10_000
+    page.select_option("#ed-world", "")  # no world: perception and annotation only, no behavior chips
+    expect(page.locator("#map")).to_contain_text("no world")
+    expect(page.locator("#phrases li.sel .chip[data-layer='behavior']")).to_have_count(0)
+    expect(page.locator("#phrases li.sel .chip[data-layer='perception']")).to_have_count(2)
     # markup typed into an instruction shows as text, it is never run or rendered
     page.click("#nav button[data-view='queue']")
     page.fill("#add-text", "go to the <b>box</b> <img src=x onerror=alert(1)>")

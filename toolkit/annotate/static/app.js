@@ -75,7 +75,7 @@ async function signIn(token) {
   $("login").hidden = true;
   keyHints();
   fill($("add-world"), S.config.worlds);
-  fill($("ed-world"), S.config.worlds);
+  fill($("ed-world"), S.config.worlds, "(no world: perception and annotation only)");
   fill($("ed-btype"), S.config.behaviors);
   fill($("s-class"), S.config.classes, "any class");
   fill($("s-relation"), S.config.relations, "any relation");
@@ -258,7 +258,14 @@ function classColor(c) { let x = 0; for (const ch of c) x = (x * 31 + ch.charCod
 function renderMap(m, target) {
   const svg = $("map");
   svg.replaceChildren();
-  if (!m) { svg.append(s("text", { x: 5, y: 50 })); svg.lastChild.textContent = "no world: choose one"; $("relations").textContent = ""; return; }
+  if (!m) {
+    svg.setAttribute("viewBox", "0 0 100 100");
+    const t = s("text", { x: 5, y: 50, class: "lbl" });
+    t.textContent = "no world: the example teaches perception and annotation only";
+    svg.append(t);
+    $("relations").textContent = "";
+    return;
+  }
   const [x0, y0, x1, y1] = m.bounds;
   svg.setAttribute("viewBox", x0 + " " + (-y1) + " " + (x1 - x0) + " " + (y1 - y0));
   const grid = s("g", { class: "grid" });
@@ -521,7 +528,7 @@ document.addEventListener("DOMContentLoaded", () => {
   });
   $("text-form").addEventListener("submit", (ev) => { ev.preventDefault(); const t = $("ed-text").value; reground(t, null, S.ed.doc.context).then(() => { S.ed.doc.text = S.ed.proposal.text; }); });
   $("tree-form").addEventListener("submit", (ev) => { ev.preventDefault(); const d = S.ed.doc; reground(d.text, $("ed-tree").value, d.context).then(() => { S.ed.doc.text = d.text; renderEditor(); }); });
-  $("ed-world").addEventListener("change", () => { const d = S.ed.doc; reground(d.text, d.tree, { world: $("ed-world").value }); });
+  $("ed-world").addEventListener("change", () => { const d = S.ed.doc; const w = $("ed-world").value; reground(d.text, d.tree, w ? { world: w } : {}); });
   $("ed-btype").addEventListener("change", () => setType($("ed-btype").value));
   $("btn-undo").addEventListener("click", undo);
   $("btn-validate").addEventListener("click", validate);
