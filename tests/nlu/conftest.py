@@ -7,6 +7,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 FIXTURES = REPO / ".." / "shared" / "fixtures"
 H2SL_DIR = FIXTURES / "h2sl" / "example_corpus"
+H2SL_MANIPULATION_DIR = FIXTURES / "h2sl" / "manipulation_corpus"
 
 
 @pytest.fixture(scope="session")
@@ -35,3 +36,10 @@ def h2sl_dir():
     if not H2SL_DIR.is_dir():
         pytest.skip(f"h2sl fixture corpus not found at {H2SL_DIR} (shared fixtures absent)")
     return H2SL_DIR
+
+
+@pytest.fixture
+def h2sl_manipulation_dir():
+    if not H2SL_MANIPULATION_DIR.is_dir():
+        pytest.skip(f"h2sl manipulation corpus not found at {H2SL_MANIPULATION_DIR} (shared fixtures absent)")
+    return H2SL_MANIPULATION_DIR

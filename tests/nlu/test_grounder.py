@@ -70,7 +70,7 @@ def test_unknown_words_answer_with_lower_probability(grounder, kitchen):
 
 def test_unparseable_text_never_raises(grounder, kitchen):
     g = grounder.ground("box the ball table go")
-    assert any("flat" in w for w in g.warnings)
+    assert any("chunks" in w for w in g.warnings)
     assert g.parse.startswith("(S (VP")
     grounder.behaviors(g, kitchen)  # answers something (or nothing), without an exception
     assert grounder.behaviors(g, WorldHypothesis(())) == []
@@ -92,3 +92,26 @@ def test_bundled_world_tasks(grounder):
             assert (b.type, b.target) == (t.behavior, t.target), (n, t.text)
             checked += 1
     assert checked
+
+
+def test_free_form_requests(grounder, kitchen):
+    # styles the corpus grew to cover; the held-out benchmark (bench/nlu_freeform.py) tries unseen ones
+    g = grounder.ground("could you please fetch the apple that is in the bucket for me")
+    assert g.detectors == ("bucket", "apple") or set(g.detectors) == {"apple", "bucket"}
+    assert Annotation("relation", "apple", "inside", "bucket") in g.annotations
+    b = grounder.behaviors(g, kitchen)[0]
+    assert (b.type, b.target) == ("retrieve", "apple_1")
+    g = grounder.ground("go and grab the book resting on the chair")
+    assert Annotation("relation", "book", "on", "chair") in g.annotations
+    assert grounder.behaviors(g, kitchen)[0].type == "pickup"
+
+
+def test_never_empty_when_a_class_is_named(grounder, kitchen):
+    # no grammar reading covers these: the chunk backoff still names the classes and relations
+    for text in ("hey there robot i really want that ball over there inside the box", "ball box", "the mug, on the table, grab it"):
+        g = grounder.ground(text)
+        assert g.detectors, text
+    g = grounder.ground("hey there robot i really want that ball over there inside the box")
+    assert {"ball", "box"} <= set(g.detectors)
+    assert Annotation("relation", "ball", "inside", "box") in g.annotations
+    assert g.confidence < 1.0

@@ -31,8 +31,8 @@ def test_unsupported_symbol_names_file_and_element(tmp_path):
     p = tmp_path / "bad.xml"
     p.write_text('<?xml version="1.0"?><root><instruction text="go to the box"/><world time="0">'
                  '<object id="o0" object_type="robot" position="0,0,0"/></world>'
-                 '<VP><grounding_set><abstract_container number="2"/></grounding_set><VB text="go" order="0"/></VP></root>')
-    with pytest.raises(CorpusError, match=r"bad.xml: <VP> at phrase 0: element <abstract_container> .* does not support"):
+                 '<VP><grounding_set><gizmo number="2"/></grounding_set><VB text="go" order="0"/></VP></root>')
+    with pytest.raises(CorpusError, match=r"bad.xml: <VP> at phrase 0: element <gizmo> .* does not support"):
         read_h2sl(p)
 
 
@@ -43,3 +43,34 @@ def test_generic_mode_learns_the_examples(h2sl_dir):
     model, info = train_model("symbols", es)
     assert info["uncovered_gold_symbols"] == 0
     assert evaluate(model, "symbols", es)["root_accuracy"] == 1.0
+
+
+def test_manipulation_corpus_imports_whole_and_round_trips(h2sl_manipulation_dir, tmp_path):
+    from toolkit.nlu.h2sl import KINDS
+
+    es = import_dir(h2sl_manipulation_dir)
+    assert len(es) == 134  # 136 files: the feature set and the symbol dictionary are not examples
+    kinds = {s[0] for e in es for g in e.groundings.values() for s in g["symbols"]}
+    assert {"container", "container_type", "number", "object_color", "region_container", "abstract_container",
+            "region_abstract_container", "object_property", "index", "spatial_relation", "object_type"} <= kinds
+    assert kinds <= set(KINDS)
+    e = next(x for x in es if x.id == "example_0001")
+    assert e.text == "middle block of the row of five blocks on the right"
+    row = [s for s in e.groundings["0.1"]["symbols"] if s[0] == "container"]
+    assert row and row[0][1] == "row" and len(row[0][2].split("+")) == 5
+    export_dir(es, tmp_path / "xml")
+    again = import_dir(tmp_path / "xml")
+    assert [(x.id, x.text, x.tree, x.groundings, x.context) for x in es] == [(x.id, x.text, x.tree, x.groundings, x.context) for x in again]
+    # region_container keeps its container as a child element, as h2sl writes it
+    xml = (tmp_path / "xml" / "example_0001.xml").read_text()
+    assert "object_ids=" in xml
+
+
+def test_nested_and_alias_forms(tmp_path):
+    p = tmp_path / "n.xml"
+    p.write_text('<?xml version="1.0"?><root><instruction text="the block on the right of the row"/><world time="0">'
+                 '<object id="a" object_type="block" position="0,0,0"/><object id="b" object_type="block" position="0,1,0"/></world>'
+                 '<NP><grounding_set><region_container region_container_type="right"><container container_type="row" object_ids="b,a"/>'
+                 '</region_container><object_color object_color="na"/><rule_number number="2"/></grounding_set><NN text="block" order="0"/></NP></root>')
+    e = read_h2sl(p)
+    assert e.groundings["0"]["symbols"] == {("region_container", "right", "row", "a+b"), ("object_color", "na"), ("rule_number", "2")}

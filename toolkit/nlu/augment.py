@@ -7,10 +7,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from .build import head_class
+from .build import head_class, np_head, pp_relation, pp_tokens
 from .corpus import Context, Entry
-from .build import pp_relation
-from .lexicon import CLASS_WORDS, PREPOSITIONS
+from .lexicon import CLASS_WORDS, FILLER_TAGS, PREPOSITIONS, REL_PREFIX, SOURCE, source_relation
 from .symbols import Symbol
 from .tree import Phrase, Word
 
@@ -24,9 +23,25 @@ SWAP_GROUPS = (
 GROUP_OF = {c: g for g in SWAP_GROUPS for c in g}
 # the ways of saying each relation ("near", "next to", "beside", "by", "close to"...)
 PREP_FORMS: dict[str, list[tuple[tuple[str, ...], tuple[str, ...]]]] = {}
+# where a thing is taken from ("out of", "off", "from inside"): said of what is retrieved or picked up
+SOURCE_FORMS: dict[str, list[tuple[tuple[str, ...], tuple[str, ...]]]] = {}
 for _toks, (_rel, _tags) in PREPOSITIONS.items():
-    if _rel:
-        PREP_FORMS.setdefault(_rel, []).append((_toks, _tags))
+    if _rel and _rel != SOURCE:
+        (SOURCE_FORMS if _toks[0] in ("from", "out", "off") else PREP_FORMS).setdefault(_rel, []).append((_toks, _tags))
+# request wording before or after the command, and relative-clause or participle words before a
+# preposition: the ways people wrap the same command
+PREAMBLES = tuple(tuple(p.split()) for p in (
+    "please", "could you", "could you please", "can you", "can you please", "would you", "would you please",
+    "will you", "i need you to", "i want you to", "i 'd like you to", "please could you", "robot", "hey robot",
+    "robot please", "ok robot", "now", "kindly", "you should", "i need you to please",
+))
+TRAILERS = tuple(tuple(p.split()) for p in ("please", "for me", "now", "thanks", "please robot", "for me please"))
+REL_FORMS = tuple(tuple(p.split()) for p in (
+    "that is", "which is", "that 's", "lying", "sitting", "resting", "located", "placed", "standing", "kept",
+    "stored", "that is sitting", "which is lying", "that sits", "that lies", "that is located", "which is placed",
+    "that is currently", "found", "that are",
+))
+COORDINATED = ("go", "come")  # "go and get X"
 # verbs that take the same frame and mean the same behavior; a tuple is verb + particle
 VERB_FRAMES = {
     ("retrieve", "NP"): (("retrieve",), ("get",), ("fetch",), ("bring",), ("collect",)),
@@ -60,21 +75,34 @@ def _map_symbol(s: Symbol, swap: dict[str, str], layer: str) -> Symbol:
     return tuple(swap.get(a, a) if k > 0 or layer == "perception" else a for k, a in enumerate(s))
 
 
+def _command_vp(tree: Phrase) -> int | None:
+    """Index of the verb phrase that carries the command (the last one: "go and get X")."""
+    idx = [i for i, c in enumerate(tree.children) if isinstance(c, Phrase) and c.label == "VP" and c.phrases]
+    return idx[-1] if idx else None
+
+
 def _verb_frame(tree: Phrase) -> tuple[Phrase, str, tuple[str, ...]] | None:
-    vp = next((c for c in tree.phrases if c.label == "VP"), None)
-    if vp is None or not vp.words:
+    k = _command_vp(tree)
+    if k is None:
+        return None
+    vp = tree.children[k]
+    assert isinstance(vp, Phrase)
+    if not vp.words:
         return None
     verb = vp.words[0].text
     prt = tuple(w.text for c in vp.phrases if c.label == "PRT" for w in c.words)
     obj = [c for c in vp.phrases if c.label in ("NP", "PP") and not (c.label == "NP" and c.words and c.words[0].pos == "PRP")]
+    if obj and any(isinstance(c, Phrase) and c.label == "PRT" for c in obj[-1].children):
+        return None  # "pick the mug up from the box": the particle sits in the object; keep the verb
     return vp, (obj[-1].label if obj else ""), (verb, *prt)
 
 
 def _swap_verb(tree: Phrase, new: tuple[str, ...]) -> Phrase:
     out = []
-    for c in tree.children:
-        if isinstance(c, Phrase) and c.label == "VP":
-            rest = [k for k in c.children[1:] if not (isinstance(k, Phrase) and k.label == "PRT")]
+    k = _command_vp(tree)
+    for i, c in enumerate(tree.children):
+        if i == k and isinstance(c, Phrase):
+            rest = [x for x in c.children[1:] if not (isinstance(x, Phrase) and x.label == "PRT")]
             kids: list = [Word("VB", new[0])]
             if len(new) > 1:
                 kids.append(Phrase("PRT", (Word("RP", new[1]),)))
@@ -84,21 +112,68 @@ def _swap_verb(tree: Phrase, new: tuple[str, ...]) -> Phrase:
     return Phrase(tree.label, tuple(out))
 
 
-def _swap_preps(p: Phrase, rng: np.random.Generator, done: dict) -> Phrase:
-    kids = [(_swap_preps(c, rng, done) if isinstance(c, Phrase) else c) for c in p.children]
+def _swap_preps(p: Phrase, rng: np.random.Generator, done: dict, source: bool) -> Phrase:
+    kids = [(_swap_preps(c, rng, done, source) if isinstance(c, Phrase) else c) for c in p.children]
     if p.label == "PP":
         rel = pp_relation(p)
-        own = tuple(w.text for w in p.words)
-        forms = [f for f in PREP_FORMS.get(rel or "", []) if f[0] != own]
+        prefix, own = pp_tokens(p)
+        forms = list(PREP_FORMS.get(rel or "", []))
+        if source and rel:
+            forms += SOURCE_FORMS.get(rel, [])
+            ref = next((np_head(c) for c in p.phrases if c.label == "NP"), None)
+            if source_relation(ref) == rel:
+                forms.append((("from",), ("IN",)))
+        forms = [f for f in forms if f[0] != own]
         if forms:
             toks, tags = forms[int(rng.integers(len(forms)))]
             done[" ".join(own)] = " ".join(toks)
-            kids = [Word(t, w) for w, t in zip(toks, tags)] + [c for c in kids if isinstance(c, Phrase)]
+            keep = list(p.words[: len(prefix)])
+            kids = keep + [Word(t, w) for w, t in zip(toks, tags)] + [c for c in kids if isinstance(c, Phrase)]
     return Phrase(p.label, tuple(kids))
 
 
+def _add_rel_prefix(p: Phrase, rng: np.random.Generator, done: list) -> Phrase:
+    """"the ball in the box" -> "the ball that is in the box" / "the ball lying in the box"."""
+    kids = [(_add_rel_prefix(c, rng, done) if isinstance(c, Phrase) else c) for c in p.children]
+    if p.label == "NP":
+        for i, c in enumerate(kids):
+            if isinstance(c, Phrase) and c.label == "PP" and pp_relation(c) and not pp_tokens(c)[0] and rng.random() < 0.6:
+                form = REL_FORMS[int(rng.integers(len(REL_FORMS)))]
+                done.append(" ".join(form))
+                kids[i] = Phrase("PP", tuple(Word(REL_PREFIX[t], t) for t in form) + c.children)
+    return Phrase(p.label, tuple(kids))
+
+
+def _wrap(tree: Phrase, rng: np.random.Generator, subs: dict, btype: str | None) -> Phrase:
+    """Request wording around the command: a preamble, "go and" before it, words after it."""
+    kids = list(tree.children)
+    lead = kids and isinstance(kids[0], Phrase) and kids[0].label == "INTJ"
+    if rng.random() < 0.6:
+        pre = PREAMBLES[int(rng.integers(len(PREAMBLES)))]
+        intj = Phrase("INTJ", tuple(Word(FILLER_TAGS[t], t) for t in pre))
+        kids = [intj] + kids[1:] if lead else [intj] + kids
+        subs["preamble"] = " ".join(pre)
+    k = next((i for i, c in enumerate(kids) if isinstance(c, Phrase) and c.label == "VP"), None)
+    has_bare = k is not None and not kids[k].phrases  # type: ignore[union-attr]
+    if btype in ("retrieve", "pickup") and k is not None and not has_bare and rng.random() < 0.25:
+        v = COORDINATED[int(rng.integers(len(COORDINATED)))]
+        kids[k:k] = [Phrase("VP", (Word("VB", v),)), Word("CC", "and")]
+        subs["coordination"] = f"{v} and"
+    trail = isinstance(kids[-1], Phrase) and kids[-1].label == "INTJ" and len(kids) > 1
+    if not trail and rng.random() < 0.2:
+        post = TRAILERS[int(rng.integers(len(TRAILERS)))]
+        kids.append(Phrase("INTJ", tuple(Word(FILLER_TAGS[t], t) for t in post)))
+        subs["trailing"] = " ".join(post)
+    return Phrase(tree.label, tuple(kids))
+
+
+def _silent(ph: Phrase) -> bool:
+    """Phrases that ground to nothing in every layer: particles, request wording, a bare verb."""
+    return ph.label in ("PRT", "INTJ") or (ph.label == "VP" and not ph.phrases)
+
+
 def _phrase_paths(tree: Phrase) -> list[str]:
-    return [p for p, ph in tree.walk() if ph.label != "PRT"]
+    return [p for p, ph in tree.walk() if not _silent(ph)]
 
 
 def variant(e: Entry, rng: np.random.Generator, k: int, seed: int) -> Entry | None:
@@ -112,13 +187,20 @@ def variant(e: Entry, rng: np.random.Generator, k: int, seed: int) -> Entry | No
         swap = {a: b, b: a}
     tree = _swap_tree(e.tree, swap, rng, {}) if swap else e.tree
     subs: dict[str, str] = {f"{a}": b for a, b in swap.items()}
-    if rng.random() < 0.5:
-        preps: dict[str, str] = {}
-        tree = _swap_preps(tree, rng, preps)
-        subs.update({f"prep {a}": b for a, b in preps.items()})
-    frame = _verb_frame(tree)
     root = e.groundings.get("0", {}).get("behavior") or frozenset()
     btype = next((s[0] for s in root), None)
+    if rng.random() < 0.5:
+        preps: dict[str, str] = {}
+        tree = _swap_preps(tree, rng, preps, btype in ("retrieve", "pickup"))
+        subs.update({f"prep {a}": b for a, b in preps.items()})
+    if rng.random() < 0.35:
+        rels: list[str] = []
+        tree = _add_rel_prefix(tree, rng, rels)
+        if rels:
+            subs["relative"] = ", ".join(rels)
+    if rng.random() < 0.35:
+        tree = _wrap(tree, rng, subs, btype)
+    frame = _verb_frame(tree)
     if frame and btype and rng.random() < 0.7:
         _vp, kind, verb = frame
         opts = [v for v in VERB_FRAMES.get((btype, kind), ()) if v != verb]
@@ -135,7 +217,7 @@ def variant(e: Entry, rng: np.random.Generator, k: int, seed: int) -> Entry | No
         if old in pmap:
             groundings[pmap[old]] = {layer: frozenset(_map_symbol(s, swap, layer) for s in syms) for layer, syms in g.items()}
     for p, ph in tree.walk():
-        if ph.label == "PRT":
+        if _silent(ph):
             groundings[p] = {layer: frozenset() for layer in e.layers()}
     ctx = e.context
     if swap and ctx.world:

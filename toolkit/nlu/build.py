@@ -19,18 +19,45 @@ from ..errors import CorpusError
 from ..messages import WorldHypothesis
 from .corpus import Context, Entry, context_world
 from .lexicon import (
-    ADJECTIVES, CLASS_WORDS, DETERMINERS, INTERJECTIONS, PARTICLE_VERBS, PREPOSITIONS, PRONOUNS, SUPERLATIVES, VERBS,
+    ADJECTIVES, CLASS_WORDS, COORDINATORS, DETERMINERS, FILLER_TAGS, PARTICLE_VERBS, PREPOSITIONS, PRONOUNS,
+    REL_PREFIX, SOURCE, SUPERLATIVES, VERBS, source_relation,
 )
 from .spatial import relation_matrices, robot_distances
 from .symbols import Symbol
 from .tree import Phrase, Word
 
 TYPE_CODES = {"r": "retrieve", "p": "pickup", "n": "navigate"}
+_PREPS_LONGEST_FIRST = sorted(PREPOSITIONS.items(), key=lambda kv: len(kv[0]), reverse=True)
 _NOUN_FORMS = sorted(((f, c) for c, fs in CLASS_WORDS.items() for f in fs), key=lambda x: len(x[0]), reverse=True)
 
 
+_CLITIC = re.compile(r"(\w)('s|'re|'d|'ll|'m|'ve)\b")
+
+
 def tokenize(text: str) -> list[str]:
-    return [t for t in re.split(r"[\s,.!?;:]+", text.lower()) if t]
+    """Lower-case words; clitics are words of their own ("that's" -> "that", "'s"; "i'd" -> "i", "'d")."""
+    text = _CLITIC.sub(r"\1 \2", text.lower().replace("\u2019", "'"))
+    return [t for t in re.split(r"[\s,.!?;:\"()]+", text) if t]
+
+
+def prep_at(tokens: list[str], i: int) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
+    """The longest preposition of the lexicon starting at token i, with its tags."""
+    for toks, (_rel, tags) in _PREPS_LONGEST_FIRST:
+        if tuple(tokens[i : i + len(toks)]) == toks:
+            return toks, tags
+    return None
+
+
+def modifier_at(tokens: list[str], i: int) -> tuple[int, tuple[str, ...], tuple[str, ...]] | None:
+    """A modifier starting at token i: (number of relative-clause/participle words before the
+    preposition, preposition tokens, tags), for prepositions with a relation ("that is inside", "lying on")."""
+    j = i
+    while j < len(tokens) and prep_at(tokens, j) is None and tokens[j] in REL_PREFIX:
+        j += 1
+    hit = prep_at(tokens, j)
+    if hit is None or PREPOSITIONS[hit[0]][0] is None:
+        return None
+    return j - i, hit[0], hit[1]
 
 
 class _Bracketer:
@@ -46,20 +73,31 @@ class _Bracketer:
         return self.t[self.i + k] if self.i + k < len(self.t) else None
 
     def prep(self) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
-        for toks, (_rel, tags) in sorted(PREPOSITIONS.items(), key=lambda kv: len(kv[0]), reverse=True):
-            if tuple(self.t[self.i : self.i + len(toks)]) == toks:
-                return toks, tags
-        return None
+        return prep_at(self.t, self.i)
+
+    def filler(self) -> Phrase | None:
+        """Request wording ("could you please", "i need you to", "for me") as one flat INTJ."""
+        ws = []
+        while self.peek() in FILLER_TAGS and not (self.peek() in VERBS and ws):
+            ws.append(Word(FILLER_TAGS[self.t[self.i]], self.t[self.i]))
+            self.i += 1
+        return Phrase("INTJ", tuple(ws)) if ws else None
 
     def sentence(self) -> Phrase:
         kids: list = []
-        if self.peek() in INTERJECTIONS:
-            kids.append(Phrase("INTJ", (Word("UH", self.t[self.i]),)))
+        pre = self.filler()
+        if pre:
+            kids.append(pre)
+        vp = self.vp()
+        kids.append(vp)
+        if len(vp.children) == 1 and self.peek() in COORDINATORS:
+            # "go and get the ball": a bare verb, the coordinator, then the command
+            kids.append(Word("CC", self.t[self.i]))
             self.i += 1
-        kids.append(self.vp())
-        if self.peek() in INTERJECTIONS:
-            kids.append(Phrase("INTJ", (Word("UH", self.t[self.i]),)))
-            self.i += 1
+            kids.append(self.vp())
+        post = self.filler()
+        if post:
+            kids.append(post)
         if self.i != len(self.t):
             self.fail("unexpected words")
         return Phrase("S", tuple(kids))
@@ -70,6 +108,8 @@ class _Bracketer:
             self.fail(f"expected a verb ({', '.join(sorted(VERBS))})")
         kids: list = [Word("VB", v)]
         self.i += 1
+        if self.peek() in COORDINATORS:
+            return Phrase("VP", tuple(kids))
         particle = PARTICLE_VERBS.get(v)
         if particle and self.peek() == particle:
             kids.append(Phrase("PRT", (Word("RP", particle),)))
@@ -78,7 +118,13 @@ class _Bracketer:
         if self.peek() in PRONOUNS:
             kids.append(Phrase("NP", (Word("PRP", self.t[self.i]),)))
             self.i += 1
-        kids.append(self.pp() if self.prep() else self.np())
+        if self.prep():
+            kids.append(self.pp())
+        else:
+            obj = self.np(particle)
+            if particle and any(isinstance(c, Phrase) and c.label == "PRT" for c in obj.children):
+                particle = None
+            kids.append(obj)
         if particle and self.peek() == particle:
             kids.append(Phrase("PRT", (Word("RP", particle),)))
             self.i += 1
@@ -101,16 +147,26 @@ class _Bracketer:
         self.fail("expected an object word")
         raise AssertionError
 
-    def np(self) -> Phrase:
+    def np(self, particle: str | None = None) -> Phrase:
         base = self.base_np()
-        p = self.prep()
-        if p and PREPOSITIONS[p[0]][0] is not None:
+        if particle and self.peek() == particle and modifier_at(self.t, self.i + 1):
+            # "pick the mug up from the box": the particle stays where it was said, the source
+            # phrase still modifies the object
+            self.i += 1
+            return Phrase("NP", (base, Phrase("PRT", (Word("RP", particle),)), self.pp()))
+        if modifier_at(self.t, self.i):
             return Phrase("NP", (base, self.pp()))
         return base
 
     def pp(self) -> Phrase:
+        words: list = []
+        m = modifier_at(self.t, self.i)
+        if m:
+            for tok in self.t[self.i : self.i + m[0]]:
+                words.append(Word(REL_PREFIX[tok], tok))
+            self.i += m[0]
         toks, tags = self.prep()  # type: ignore[misc]
-        words = [Word(tag, tok) for tok, tag in zip(toks, tags)]
+        words += [Word(tag, tok) for tok, tag in zip(toks, tags)]
         self.i += len(toks)
         return Phrase("PP", (*words, self.np()))
 
@@ -144,10 +200,24 @@ def np_head(p: Phrase) -> str | None:
     return None
 
 
-def pp_relation(p: Phrase) -> str | None:
+def pp_tokens(p: Phrase) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """A PP's own words split into the relative-clause/participle words and the preposition."""
     toks = tuple(w.text for w in p.words)
+    k = 0
+    while k < len(toks) and toks[k:] not in PREPOSITIONS and toks[k] in REL_PREFIX:
+        k += 1
+    return toks[:k], toks[k:]
+
+
+def pp_relation(p: Phrase) -> str | None:
+    _prefix, toks = pp_tokens(p)
     hit = PREPOSITIONS.get(toks)
-    return hit[0] if hit else None
+    if not hit:
+        return None
+    if hit[0] == SOURCE:
+        ref = next((np_head(c) for c in p.phrases if c.label == "NP"), None)
+        return source_relation(ref)
+    return hit[0]
 
 
 def label(tree: Phrase, world: WorldHypothesis | None, behavior: tuple[str, str] | None, where: str) -> dict[str, dict[str, frozenset[Symbol]]]:
@@ -193,7 +263,7 @@ def label(tree: Phrase, world: WorldHypothesis | None, behavior: tuple[str, str]
             r = pp_relation(p)
             for c, k in zip(kid_phr, kids):
                 if c.label == "NP":
-                    objs = {s for s in k["behavior"] if s[0] == "object"}
+                    objs = {s for s in k.get("behavior", ()) if s[0] == "object"}
                     beh |= objs
                     head = np_head(c)
                     if r and head:
@@ -201,6 +271,8 @@ def label(tree: Phrase, world: WorldHypothesis | None, behavior: tuple[str, str]
                     if r:
                         beh |= {("region", r, s[1]) for s in objs}
                     ann |= {s for s in k["annotation"] if s[0] == "exists"}
+        elif p.label == "VP" and not any(c.label in ("NP", "PP") for c in kid_phr):
+            pass  # a bare verb ("go" of "go and get X") refers to nothing
         elif p.label in ("VP", "S") and world is not None and behavior is not None:
             btype, target = behavior
             reachable = {s[1] for k in kids for s in k["behavior"] if s[0] == "object"}
@@ -224,7 +296,10 @@ _LINE = re.compile(r"^(\S+)\s+@(\S+)\s+([rpn]):(\S+)\s*\|\s*(.+)$")
 def read_source(path: str | Path) -> list[Entry]:
     """Entries from a compact source file: ``@name world [predicted=a,b] [drop=c]`` lines define
     contexts; ``ID @context T:target | text`` lines are instructions (T: r retrieve, p pickup, n navigate)."""
+    from .heldout import refuse_heldout
+
     path = Path(path)
+    refuse_heldout(path, "the corpus builder")
     contexts: dict[str, Context] = {}
     entries: list[Entry] = []
     seen: set[str] = set()

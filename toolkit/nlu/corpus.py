@@ -19,10 +19,10 @@ from ..messages import WorldHypothesis, WorldObject, WorldRelation
 from ..transforms import Transform
 from .symbols import Symbol, format_symbol, parse_symbol
 from .tree import Phrase, parse_tree
+from ..resources import data_path
 
 SCHEMA = "aptk-corpus/1"
-REPO = Path(__file__).resolve().parents[2]
-CORPUS_DIR = REPO / "corpus"
+CORPUS_DIR = data_path("corpus")
 BASE_DIR = CORPUS_DIR / "base"
 WORLDS_DIR = CORPUS_DIR / "worlds"
 LAYERS = ("perception", "annotation", "behavior", "symbols")
@@ -133,12 +133,17 @@ def load_entry(path: Path) -> Entry:
         d = json.loads(Path(path).read_text(encoding="utf-8"))
     except json.JSONDecodeError as e:
         raise CorpusError(f"{path}:{e.lineno}: not valid JSON: {e.msg}") from None
+    except UnicodeDecodeError as e:
+        raise CorpusError(f"{path}: not a UTF-8 text file ({e.reason} at byte {e.start})") from None
     return entry_from_json(d, str(path))
 
 
 def load_corpus(path: str | Path | None = None) -> list[Entry]:
     """All entries of a corpus directory (default ``corpus/base``), sorted by id."""
+    from .heldout import refuse_heldout
+
     p = Path(path) if path else BASE_DIR
+    refuse_heldout(p, "the corpus reader")
     if p.is_file():
         return [load_entry(p)]
     if not p.is_dir():

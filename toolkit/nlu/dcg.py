@@ -124,7 +124,7 @@ def top_sets(cands: list[Symbol], probs: np.ndarray, k: int) -> list[tuple[Groun
 @dataclass
 class TrainingSet:
     phrase_feats: list[list[str]]  # per phrase instance
-    rows: list[np.ndarray]  # per phrase instance: (n_candidates, S) symbol features
+    rows: list  # per phrase instance: (n_candidates, S) symbol features, a scipy CSR matrix
     labels: list[np.ndarray]  # per phrase instance: (n_candidates,) 0/1
     weights: list[float] = field(default_factory=list)
     missing: int = 0  # gold symbols the space did not propose (a coverage check)
@@ -144,6 +144,8 @@ def scrape(space: SymbolSpace, items: Sequence[tuple[Phrase, dict[str, Grounding
     With ``unknown_weight`` > 0 every phrase instance is also added, at that weight, without its word
     features ("word dropout"), so the model learns what the structure alone implies and unknown words
     degrade an answer gracefully instead of erasing it."""
+    from scipy.sparse import csr_matrix
+
     ts = TrainingSet([], [], [])
     for tree, gold, ctx in items:
         for path, p in tree.postorder():
@@ -152,7 +154,8 @@ def scrape(space: SymbolSpace, items: Sequence[tuple[Phrase, dict[str, Grounding
             truth = gold.get(path, frozenset())
             ts.missing += len(truth - set(cands))
             feats = phrase_features(p)
-            U = np.asarray(U, dtype=np.float32)
+            # kept sparse: a phrase has hundreds of candidates with a few features each
+            U = csr_matrix(np.asarray(U, dtype=np.float32))
             y = np.array([c in truth for c in cands], dtype=np.float64)
             ts.phrase_feats.append(feats)
             ts.rows.append(U)
@@ -168,7 +171,7 @@ def scrape(space: SymbolSpace, items: Sequence[tuple[Phrase, dict[str, Grounding
 
 def fit(space: SymbolSpace, ts: TrainingSet, *, l2: float = 0.1, max_iter: int = 300) -> tuple[LogLinearModel, dict]:
     """Maximum likelihood with an L2 penalty by L-BFGS over the product-form weights."""
-    from scipy.sparse import csr_matrix
+    from scipy.sparse import csr_matrix, vstack
 
     vocab = sorted({f for fs in ts.phrase_feats for f in fs})
     pidx = {f: i for i, f in enumerate(vocab)}
@@ -178,7 +181,7 @@ def fit(space: SymbolSpace, ts: TrainingSet, *, l2: float = 0.1, max_iter: int =
     keep: list[int] = []
     weight: list[float] = []
     for i, (fs, U, y) in enumerate(zip(ts.phrase_feats, ts.rows, ts.labels)):
-        key = (tuple(sorted(fs)), U.shape, U.tobytes(), y.tobytes())
+        key = (tuple(sorted(fs)), U.shape, U.indptr.tobytes(), U.indices.tobytes(), U.data.tobytes(), y.tobytes())
         j = groups.get(key)
         wi = ts.weights[i] if ts.weights else 1.0
         if j is None:
@@ -197,9 +200,12 @@ def fit(space: SymbolSpace, ts: TrainingSet, *, l2: float = 0.1, max_iter: int =
     U_all = [ts.rows[i] for i in keep]
     sizes = np.array([u.shape[0] for u in U_all])
     ph_of_row = np.repeat(np.arange(nph), sizes)
-    U_cat = np.concatenate(U_all, axis=0) if U_all else np.zeros((0, S), np.float32)
-    rr, cc = np.nonzero(U_cat)
-    vals = U_cat[rr, cc].astype(np.float64)
+    U_cat = vstack(U_all, format="csr") if U_all else csr_matrix((0, S), dtype=np.float32)
+    U_cat.sum_duplicates()
+    coo = U_cat.tocoo()
+    nz = coo.data != 0
+    rr, cc = coo.row[nz].astype(np.int64), coo.col[nz].astype(np.int64)
+    vals = coo.data[nz].astype(np.float64)
     y = np.concatenate([ts.labels[i] for i in keep]) if keep else np.zeros(0)
     w_row = np.repeat(np.asarray(weight), sizes)
     nrows = len(y)

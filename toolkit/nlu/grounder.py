@@ -1,5 +1,6 @@
 """The language front end the pipeline calls: text or tree in, detectors, annotations and a behavior
-distribution per world hypothesis out (contracts.md: ``Grounder.load``, ``.ground``, ``.behaviors``)."""
+distribution per world hypothesis out (the ``Grounder`` Protocol of ``toolkit/pipeline/stages.py``:
+``.ground``, ``.behaviors``)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,10 @@ import numpy as np
 
 from ..classes import BEHAVIOR_TYPES, CLASS_NAMES, RELATIONS
 from ..messages import Annotation, Behavior, WorldHypothesis
+from .build import label
+from .chunk import chunk
 from .dcg import LogLinearModel, set_log_prob
+from ..errors import ModelError
 from .models import DEFAULT_DIR, load_model
 from .parser import Parser, read_tree_or_text
 from .spaces import WorldContext
@@ -48,6 +52,10 @@ class Grounder:
         meta = {}
         for name in ("perception", "annotation", "behavior"):
             models[name], meta[name] = load_model(name, d)
+        runs = {(m.get("corpus_version"), m.get("trained_at")) for m in meta.values()}
+        if len(runs) > 1:  # a folder left half-replaced by an older, interrupted training
+            raise ModelError(f"{d}: the models come from different trainings ({sorted(map(str, runs))}); "
+                             f"retrain them together with 'aptk nlu train --out {d}'")
         parser = Parser.load(d / "parser.json") if (d / "parser.json").is_file() else None
         return cls(models["perception"], models["annotation"], models["behavior"], parser, meta)
 
@@ -63,17 +71,25 @@ class Grounder:
         known = sum(f"w={w.text}" in vocab for w in words) / max(1, len(words))
         conf = known if not pr.fallback else 0.5 * known
 
-        per = self.perception.infer(t, None)["0"][0]
-        detectors = tuple(c for c in CLASS_NAMES if (c,) in per.grounding)
-        det_p = float(np.exp(set_log_prob(per.probs, np.array([c in per.grounding for c in per.candidates])))) * conf
-        ann = self.annotation.infer(t, None)["0"][0]
-        anns = []
-        for s in sorted(ann.grounding):
-            if s[0] == "exists":
-                anns.append(Annotation("exists", s[1]))
-            elif s[0] in RELATIONS:
-                anns.append(Annotation("relation", s[1], s[0], s[2]))
-        ann_p = float(np.exp(set_log_prob(ann.probs, np.array([c in ann.grounding for c in ann.candidates])))) * conf
+        detectors, det_p, anns, ann_p = self._root(t)
+        named = label(chunk([w.text for w in words]), None, None, "backoff")["0"]
+        if not detectors and named["perception"]:
+            # the words name classes but this reading grounds to none: back off to the chunked reading,
+            # then, if the models still find nothing, to what the chunks' words say by the corpus rules
+            ct = chunk([w.text for w in words], t.label)
+            if ct != t:
+                t = ct
+                detectors, det_p, anns, ann_p = self._root(t)
+                warnings.append("the full parse grounds to no object class: read by chunks")
+                conf *= 0.5
+            if not detectors:
+                detectors = tuple(c for c in CLASS_NAMES if (c,) in named["perception"])
+                anns = _annotations(named["annotation"])
+                det_p = ann_p = 1.0
+                warnings.append("the models ground no object class: detectors and relations are the ones the words name")
+                conf *= 0.5
+        det_p *= conf
+        ann_p *= conf
         if not detectors:
             warnings.append("no object class recognized in the instruction: no detectors selected")
         uvec = {path: self.behavior.phrase_vector(p) for path, p in t.walk()}
@@ -81,6 +97,15 @@ class Grounder:
             pr.tree.text() if text is None else " ".join(text.split()), t.bracketed(), detectors, det_p,
             tuple(anns), tuple(warnings), conf, ann_p, t, uvec,
         )
+
+    def _root(self, t: Phrase) -> tuple[tuple[str, ...], float, list[Annotation], float]:
+        """Detectors, their probability, annotations and theirs at the root of one reading."""
+        per = self.perception.infer(t, None)["0"][0]
+        detectors = tuple(c for c in CLASS_NAMES if (c,) in per.grounding)
+        det_p = float(np.exp(set_log_prob(per.probs, np.array([c in per.grounding for c in per.candidates]))))
+        ann = self.annotation.infer(t, None)["0"][0]
+        ann_p = float(np.exp(set_log_prob(ann.probs, np.array([c in ann.grounding for c in ann.candidates]))))
+        return detectors, det_p, _annotations(ann.grounding), ann_p
 
     def behaviors(self, grounding: Grounding, world: WorldHypothesis) -> list[Behavior]:
         """A distribution over behaviors in one world, best first (goal left to the planner)."""
@@ -115,6 +140,16 @@ class Grounder:
             o = objs[i]
             out.append(Behavior(BEHAVIOR_TYPES[b], o.id, o.class_name, p * scale, None, o.is_predicted))
         return out
+
+
+def _annotations(symbols) -> list[Annotation]:
+    out = []
+    for s in sorted(symbols):
+        if s[0] == "exists":
+            out.append(Annotation("exists", s[1]))
+        elif s[0] in RELATIONS:
+            out.append(Annotation("relation", s[1], s[0], s[2]))
+    return out
 
 
 def _relax(p: Phrase, path: str, res: dict) -> Phrase:

@@ -3,7 +3,7 @@ builder, augmentation, the parser's unknown-word rules and the models' lexical-m
 
 from __future__ import annotations
 
-from ..classes import CLASSES
+from ..classes import CLASSES, CONTAINERS
 
 # class name -> surface forms (token tuples), longest first so "crackers box" wins over "box".
 CLASS_WORDS: dict[str, tuple[tuple[str, ...], ...]] = {
@@ -46,10 +46,34 @@ PREPOSITIONS: dict[tuple[str, ...], tuple[str | None, tuple[str, ...]]] = {
     ("towards",): (None, ("IN",)),
     ("over", "to"): (None, ("RB", "TO")),
     ("up", "to"): (None, ("RB", "TO")),
+    # where an object is taken from: "out of" is inside, "off" is on, plain "from" depends on the
+    # reference (SOURCE: inside a container-like thing, else on it)
+    ("out", "of"): ("inside", ("IN", "IN")),
+    ("from", "inside"): ("inside", ("IN", "IN")),
+    ("from", "in"): ("inside", ("IN", "IN")),
+    ("from", "within"): ("inside", ("IN", "IN")),
+    ("from", "on"): ("on", ("IN", "IN")),
+    ("from", "on", "top", "of"): ("on", ("IN", "IN", "NN", "IN")),
+    ("from", "atop"): ("on", ("IN", "IN")),
+    ("off",): ("on", ("IN",)),
+    ("off", "of"): ("on", ("IN", "IN")),
+    ("from",): ("source", ("IN",)),
+    ("from", "next", "to"): ("near", ("IN", "JJ", "TO")),
+    ("from", "beside"): ("near", ("IN", "IN")),
+    ("from", "near"): ("near", ("IN", "IN")),
+    ("from", "behind"): ("behind", ("IN", "IN")),
+    ("from", "under"): (None, ("IN", "IN")),
 }
+SOURCE = "source"  # the relation of plain "from X": resolved by X's class (source_relation)
+SOURCE_INSIDE = frozenset(CONTAINERS) | {"bowl", "backpack"}
+
+
+def source_relation(reference_class: str | None) -> str:
+    """"the apple from the bucket" is inside it, "the apple from the table" on it."""
+    return "inside" if reference_class in SOURCE_INSIDE else "on"
 RELATION_WORDS: dict[str, set[str]] = {}
 for _toks, (_rel, _tags) in PREPOSITIONS.items():
-    if _rel:
+    if _rel and _rel != SOURCE:
         for _t in _toks:
             if _t not in ("the", "of", "to"):
                 RELATION_WORDS.setdefault(_t, set()).add(_rel)
@@ -62,9 +86,12 @@ VERBS: dict[str, str] = {
     "go": "navigate", "drive": "navigate", "navigate": "navigate", "move": "navigate",
     "approach": "navigate", "head": "navigate", "walk": "navigate", "proceed": "navigate", "travel": "navigate",
     "roll": "navigate", "visit": "navigate", "reach": "navigate", "find": "navigate",
+    "give": "retrieve", "hand": "retrieve", "deliver": "retrieve",
+    "hold": "pickup", "seize": "pickup",
+    "come": "navigate", "steer": "navigate",
 }
 PARTICLE_VERBS = {"pick": "up"}  # "pick up X" and "pick X up": the particle is part of the verb
-DETERMINERS = {"the", "a", "an", "that", "this", "some", "any"}
+DETERMINERS = {"the", "a", "an", "that", "this", "some", "any", "my", "your", "these", "those"}
 ADJECTIVES = {
     "red", "blue", "green", "yellow", "white", "black", "brown", "orange", "small", "big", "large",
     "little", "empty", "open", "old", "tall", "short", "closed", "wooden", "plastic", "metal",
@@ -72,3 +99,48 @@ ADJECTIVES = {
 SUPERLATIVES = {"nearest", "closest"}
 PRONOUNS = {"me", "us", "it"}
 INTERJECTIONS = {"please"}
+
+# words that introduce a modifier before its preposition: relative clauses ("that is", "which is",
+# "that's") and participles ("lying on", "resting in", "placed on"); the PP keeps them, flat, before
+# the preposition, and its relation is the preposition's
+REL_PREFIX: dict[str, str] = {
+    "that": "WDT", "which": "WDT", "who": "WP",
+    "is": "VBZ", "'s": "VBZ", "sits": "VBZ", "lies": "VBZ", "rests": "VBZ", "stands": "VBZ",
+    "are": "VBP", "was": "VBD",
+    "lying": "VBG", "sitting": "VBG", "resting": "VBG", "standing": "VBG", "waiting": "VBG", "laying": "VBG",
+    "located": "VBN", "placed": "VBN", "kept": "VBN", "stored": "VBN", "found": "VBN", "put": "VBN",
+    "sitting": "VBG", "currently": "RB", "right": "RB", "just": "RB",
+}
+# request wording around the command ("could you please ...", "i need you to ...", "... for me"),
+# kept in an INTJ phrase at the start or end of the sentence
+FILLER_TAGS: dict[str, str] = {
+    "please": "UH", "hey": "UH", "ok": "UH", "okay": "UH", "thanks": "UH", "robot": "NN",
+    "could": "MD", "can": "MD", "would": "MD", "will": "MD", "'d": "MD", "must": "MD", "should": "MD",
+    "you": "PRP", "i": "PRP", "we": "PRP", "me": "PRP", "us": "PRP",
+    "need": "VBP", "want": "VBP", "like": "VB", "have": "VBP",
+    "to": "TO", "for": "IN", "kindly": "RB", "now": "RB", "then": "RB", "quickly": "RB", "first": "RB",
+}
+COORDINATORS = {"and", "then"}  # "go and get X", "go then get X"
+
+# irregular forms of the lexicon's verbs; regular ones are handled by suffix rules in lemma()
+IRREGULAR = {
+    "got": "get", "gotten": "get", "brought": "bring", "took": "take", "taken": "take", "gave": "give",
+    "given": "give", "went": "go", "gone": "go", "came": "come", "drove": "drive", "driven": "drive",
+    "held": "hold", "found": "find", "caught": "catch", "lifted": "lift", "grasped": "grasp",
+}
+
+
+def lemma(word: str, known) -> str | None:
+    """A known word this one inflects ("grabbing" -> "grab", "boxes" -> "box", "took" -> "take"), or None."""
+    if word in IRREGULAR and IRREGULAR[word] in known:
+        return IRREGULAR[word]
+    cands = []
+    for suf in ("ing", "ed", "es", "s"):
+        if word.endswith(suf) and len(word) > len(suf) + 1:
+            stem = word[: -len(suf)]
+            cands += [stem, stem + "e"]
+            if len(stem) > 2 and stem[-1] == stem[-2]:
+                cands.append(stem[:-1])  # grabbing -> grab
+            if suf in ("es", "s") and stem.endswith("ie"):
+                cands.append(stem[:-2] + "y")
+    return next((c for c in cands if c in known), None)

@@ -12,7 +12,7 @@ import numpy as np
 from ..classes import BEHAVIOR_TYPES, CLASS_NAMES, RELATIONS
 from ..messages import WorldHypothesis
 from .build import head_class
-from .lexicon import CLASS_TOKENS
+from .lexicon import CLASS_TOKENS, SOURCE_INSIDE
 from .spatial import relation_matrices, robot_distances
 from .symbols import Symbol
 from .tree import Phrase
@@ -97,6 +97,9 @@ class AnnotationSpace:
         self.e_lex = c.add("e_lex_token")
         self.e_head = c.add("e_lex_head")
         self.g_rel = c.add("g_rel", RELATIONS)
+        # the relation of a region around a container-like class ("from the bucket" is inside it,
+        # "from the table" on it)
+        self.g_rel_cont = c.add("g_rel_container", RELATIONS)
         self.g_cls_child = c.add("g_class_in_child")
         self.g_cls_head = c.add("g_class_is_np_child_head")
         self.g_child = c.add("g_in_child")
@@ -144,6 +147,8 @@ class AnnotationSpace:
             if s[0] == "region":
                 U[i, self.k_reg] = 1
                 U[i, self.g_rel + RI[s[1]]] = 1
+                if s[2] in SOURCE_INSIDE:
+                    U[i, self.g_rel_cont + RI[s[1]]] = 1
                 U[i, self.g_cls_child] = s[2] in np_cls
                 U[i, self.g_cls_head] = s[2] in np_heads
             elif s[0] in RI:
@@ -175,6 +180,7 @@ class WorldContext:
         self.R = np.stack([R[r] for r in RELATIONS]) if n else np.zeros((NR, 0, 0), bool)
         self.dist = robot_distances(world) if n else np.zeros(0)
         self.pred = np.array([o.is_predicted for o in world.objects], dtype=np.float32)
+        self.container = np.array([o.class_name in SOURCE_INSIDE for o in world.objects], dtype=bool)
         self.pred_b = np.tile(self.pred, NB)
         self.beh_type_idx = np.repeat(np.arange(NB), n)
         self.obj_syms: list[Symbol] = [("object", i) for i in self.ids]
@@ -196,6 +202,7 @@ class BehaviorSpace:
         self.o_np_sat = c.add("o_in_np_child_and_satisfies")
         self.o_pred = c.add("o_hypothesized")
         self.g_rel = c.add("g_rel", RELATIONS)
+        self.g_rel_cont = c.add("g_rel_container", RELATIONS)
         self.g_obj = c.add("g_object_in_child")
         self.g_child = c.add("g_in_child")
         self.b_type = c.add("b_type", BEHAVIOR_TYPES)
@@ -273,6 +280,8 @@ class BehaviorSpace:
             U[r, self.k_reg] = 1
             rel_idx = np.repeat(np.arange(NR), m)
             U[np.arange(n, n + nreg), self.g_rel + rel_idx] = 1
+            cont = np.tile(wc.container[cobj], NR)
+            U[np.arange(n, n + nreg)[cont], (self.g_rel_cont + rel_idx)[cont]] = 1
             U[r, self.g_obj] = 1
             ids = wc.ids
             regs = [("region", RELATIONS[ri], ids[j]) for ri in range(NR) for j in cobj]

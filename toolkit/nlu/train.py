@@ -13,7 +13,7 @@ import numpy as np
 from ..progress import progress_bar
 from .augment import augment
 from .corpus import Entry
-from .models import MODEL_NAMES, command_line, corpus_version, evaluate, save_model, train_model
+from .models import MODEL_NAMES, command_line, corpus_version, evaluate, model_set, save_model, train_model
 from .parser import Parser
 
 DEFAULT_PER_ENTRY = 8
@@ -38,14 +38,16 @@ def train_all(base: Sequence[Entry], out_dir: str | Path, *, per_entry: int = DE
         "command": command_line(), "trained_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
     }
     report: dict = {"models": {}}
-    with progress_bar("training", total=len(names) + 1, quiet=quiet, unit="model") as advance:
-        for name in names:
+    with progress_bar("training", total=len(names) + 1, quiet=quiet, unit="model") as advance, model_set(out_dir) as tmp_dir:
+        for name in names:  # into a temporary folder that replaces out_dir whole once every model is in
             model, info = train_model(name, data)
-            save_model(model, name, Path(out_dir), {**meta_common, "training": info})
+            save_model(model, name, tmp_dir, {**meta_common, "training": info})
             report["models"][name] = info
             advance(1, model=name)
-        parser = Parser.induce(e.tree for e in base)
-        parser.save(Path(out_dir) / "parser.json", {k: v for k, v in meta_common.items() if k != "augment"})
+        # the grammar is read off the augmented trees too: the ways of wrapping a command that
+        # augmentation adds are ways people say it, and the parser should cover them
+        parser = Parser.induce(e.tree for e in data)
+        parser.save(tmp_dir / "parser.json", {k: v for k, v in meta_common.items() if k != "augment"})
         advance(1, model="parser")
     report["train_seconds_total"] = time.perf_counter() - t0
     report["corpus_version"] = version
@@ -79,7 +81,7 @@ def cross_validate(base: Sequence[Entry], *, folds: int = 5, per_entry: int = DE
                 totals[name]["root"] += round(r["root_accuracy"] * r["n"])
                 totals[name]["complete"] += round(r["complete_accuracy"] * r["n"])
                 totals[name]["n"] += r["n"]
-            parser = Parser.induce(e.tree for e in train_base)
+            parser = Parser.induce(e.tree for e in data)
             for e in test:
                 parse_n += 1
                 parse_ok += parser.parse(e.text).tree == e.tree
