@@ -190,7 +190,9 @@ def test_results_pair_written_whole(tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(pq, "write_table", broken)
-    with pytest.raises(Exception):
+    from toolkit.errors import OutputError
+
+    with pytest.raises(OutputError, match="No space left"):
         results.write_results(tmp_path / "r.json", [run], command="second")
     assert (_sha(j), _sha(p)) == old  # neither half of the pair was replaced
     assert sorted(x.name for x in tmp_path.iterdir()) == ["r.json", "r.parquet"]

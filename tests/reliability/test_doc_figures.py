@@ -30,7 +30,8 @@ def _ingest(d: dict) -> str:
         f"| ingest `raw` | {raw['wall_s']:.1f} s, {raw['cpu_s']:.1f} s CPU, {raw['frames_per_s']:.0f} frames/s | |",
         f"| ingest `png` | {png['wall_s']:.1f} s, {png['cpu_s']:.1f} s CPU, {png['frames_per_s']:.0f} frames/s | |",
         f"| png throughput / encoding limit | {r['png_throughput_over_encode_limit']:.2f} | >= {g['png_throughput_over_encode_limit_min']} |",
-        f"| png: encoding CPU / ingest CPU | {r['png_encode_cpu_over_ingest_cpu']:.2f} (bound from its measured parts: {d['lower_bounds']['png_encode_cpu_over_ingest_cpu_max']:.2f}) | |",
+        f"| png: encoding CPU / ingest CPU | {r['png_encode_cpu_over_ingest_cpu']:.2f} "
+        f"(bound from its measured parts: {d['lower_bounds']['png_encode_cpu_over_ingest_cpu_max']:.2f}) | |",
         f"| raw ingest / read pass, wall | {r['raw_ingest_over_read_pass']:.1f} | <= {g['raw_ingest_over_read_pass_max']} |",
         f"| peak RSS | {max(raw['peak_rss_mb'], png['peak_rss_mb']):.0f} MB | < {g['peak_rss_mb_max']} MB |",
     ])
@@ -77,7 +78,8 @@ if __name__ == "__main__" and "--write" in sys.argv:
     for name, (doc, _fn) in BLOCKS.items():
         p = ROOT / doc
         text = p.read_text()
-        new, n = _block_re(name).subn(lambda m: m.group(1) + rendered(name) + m.group(3), text)
+        block = rendered(name)
+        new, n = _block_re(name).subn(lambda m, block=block: m.group(1) + block + m.group(3), text)
         assert n == 1, f"{doc}: no figures block for {name}"
         p.write_text(new)
         print(f"updated {doc}")

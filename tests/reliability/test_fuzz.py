@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import shutil
 import signal
-import struct
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -266,8 +265,7 @@ def test_fuzz_dataset_info_json(dataset, tmp_path_factory, data):
         ds = Dataset.open(d)
         info_lines(ds)
         for fr in ds.frames(0, 2):
-            fr.rgb, fr.depth
-            fr.intrinsics
+            _ = (fr.rgb, fr.depth, fr.intrinsics)
         ds.world()
         ds.instructions()
 

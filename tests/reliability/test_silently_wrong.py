@@ -167,7 +167,7 @@ def test_validate_full_names_the_frame_and_file_of_a_bad_image(capsys, ds_copy):
     frame = next(i for i, fr in enumerate(Dataset.open(ds_copy).frame_rows()) if fr["rgb_row"] == row)
     with pytest.raises(DatasetError, match=rf"frame {frame}: .*rgb.parquet row {row}"):
         for fr in Dataset.open(ds_copy).frames():
-            fr.rgb
+            _ = fr.rgb
 
 
 # 11 --------------------------------------------------------------------------------------------
