@@ -137,16 +137,13 @@ def check_output_path(path: str | os.PathLike, *, what: str = "output", is_dir: 
             raise OutputError(f"{what} {path} already exists; pass --force to replace it")
     if anc == path:
         anc = path.parent
-    if not os.access(anc, os.W_OK | os.X_OK) or _read_only_fs(anc):
-        raise OutputError(f"{what} {path}: cannot write in {anc} (permission denied or read-only)")
+    try:  # a probe file says it for sure (root ignores permission bits; read-only mounts, odd file systems)
+        fd, probe = tempfile.mkstemp(prefix=temp_name(path, "probe"), dir=anc)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise OutputError(f"{what} {path}: cannot write in {anc}: {e.strerror}") from None
     return path
-
-
-def _read_only_fs(p: Path) -> bool:
-    try:
-        return bool(os.statvfs(p).f_flag & os.ST_RDONLY)
-    except (OSError, AttributeError):
-        return False
 
 
 def _umask() -> int:
