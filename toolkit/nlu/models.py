@@ -11,21 +11,24 @@ import hashlib
 import json
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 import numpy as np
 
 from ..atomic import atomic_path, write_json_atomic
+from ..integrity import check_finite, sha256_bytes, verify_bytes
 from ..classes import BEHAVIOR_TYPES
-from ..errors import ModelError
+from ..errors import ModelError, OutputError
 from .corpus import CORPUS_DIR, Entry, context_world
 from .dcg import LogLinearModel, fit, scrape
 from .spaces import AnnotationSpace, BehaviorSpace, PerceptionSpace, WorldContext
+from ..resources import NLU_MODELS_DIR
 
 FORMAT = "aptk-dcg/1"
 MODEL_NAMES = ("perception", "annotation", "behavior")
-DEFAULT_DIR = Path(__file__).resolve().parents[2] / "models" / "nlu"
+DEFAULT_DIR = NLU_MODELS_DIR
 SPACES = {"perception": PerceptionSpace, "annotation": AnnotationSpace, "behavior": BehaviorSpace}
 DEFAULT_L2 = {"perception": 0.05, "annotation": 0.05, "behavior": 0.05, "symbols": 0.05}
 DEFAULT_UNKNOWN_WEIGHT = {"perception": 0.2, "annotation": 0.2, "behavior": 0.0, "symbols": 0.3}
@@ -122,11 +125,15 @@ def save_model(model: LogLinearModel, name: str, out_dir: Path, meta: dict) -> N
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    W = model.W.astype(np.float32)
+    check_finite(W, f"the {name} model being saved")
+    data = st_save({"W": W}, metadata={"format": FORMAT, "model": name})
     with atomic_path(out_dir / f"{name}.safetensors") as tmp:
-        Path(tmp).write_bytes(st_save({"W": model.W.astype(np.float32)}, metadata={"format": FORMAT, "model": name}))
+        Path(tmp).write_bytes(data)
     doc = {
         "format": FORMAT,
         "model": name,
+        "sha256": sha256_bytes(data),  # of NAME.safetensors, checked on load
         "space": model.space.name,
         "phrase_features": model.phrase_vocab,
         "symbol_features": model.space.feature_names(),
@@ -145,9 +152,20 @@ def load_model(name: str, model_dir: str | Path | None = None) -> tuple[LogLinea
         raise ModelError(f"no trained {name} model in {d} (need {jpath.name} and {wpath.name}); train with 'aptk nlu train --out {d}'")
     try:
         meta = json.loads(jpath.read_text(encoding="utf-8"))
-        W = st_load(wpath.read_bytes())["W"]
-    except (json.JSONDecodeError, KeyError, Exception) as e:  # noqa: BLE001 - any corruption is a model error
+        data = wpath.read_bytes()
+    except (OSError, ValueError) as e:
         raise ModelError(f"{d}: cannot read the {name} model: {e}") from None
+    if not isinstance(meta, dict):
+        raise ModelError(f"{jpath}: expected a JSON object; retrain with 'aptk nlu train'")
+    verify_bytes(data, meta.get("sha256"), wpath, retrain=f"retrain with 'aptk nlu train --out {d}'")
+    try:
+        W = st_load(data)["W"]
+    except Exception as e:  # noqa: BLE001 - any corruption is a model error
+        raise ModelError(f"{wpath}: cannot read the {name} weights: {e}") from None
+    check_finite(W, str(wpath))
+    for key in ("phrase_features", "symbol_features"):
+        if not isinstance(meta.get(key), list):
+            raise ModelError(f"{jpath}: '{key}' is missing or not a list; retrain with 'aptk nlu train'")
     if meta.get("format") != FORMAT:
         raise ModelError(f"{jpath}: format {meta.get('format')!r}, expected {FORMAT!r}; retrain with 'aptk nlu train'")
     space = space_for(meta.get("space", name), meta)
@@ -156,6 +174,26 @@ def load_model(name: str, model_dir: str | Path | None = None) -> tuple[LogLinea
     if W.shape != (len(meta["phrase_features"]), len(meta["symbol_features"])):
         raise ModelError(f"{wpath}: weights of shape {W.shape} do not match {jpath.name}")
     return LogLinearModel(space, meta["phrase_features"], W), meta
+
+
+MODEL_FILES = {f"{n}.{ext}" for n in (*MODEL_NAMES, "symbols") for ext in ("json", "safetensors")} | {"parser.json"}
+
+
+@contextmanager
+def model_set(out_dir: str | Path):
+    """Yield a temporary folder for a whole set of models; on success it replaces ``out_dir`` whole,
+    so an interrupted training never leaves new and old models mixed. A folder that holds anything
+    but model files is refused (nothing of a user's is deleted)."""
+    out_dir = Path(out_dir)
+    if out_dir.exists():
+        if not out_dir.is_dir():
+            raise OutputError(f"--out {out_dir} exists and is not a folder")
+        other = sorted(p.name for p in out_dir.iterdir() if p.name not in MODEL_FILES)
+        if other:
+            raise OutputError(f"--out {out_dir} holds files that are not models ({', '.join(other[:5])}); "
+                              f"the model folder is replaced whole, so choose an empty or a model folder")
+    with atomic_path(out_dir, is_dir=True) as tmp:
+        yield Path(tmp)
 
 
 def command_line() -> str:
