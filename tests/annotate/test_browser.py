@@ -74,10 +74,13 @@ def test_annotate_from_the_queue_end_to_end(live, page_of, ws, tokens, queued):
     assert page.inner_text("#ed-btarget") == "ball_1"
     page.click("#map g.obj[data-id='ball_2']")  # ... then the one the words describe (the nearest ball)
     assert page.inner_text("#ed-btarget") == "ball_2"
+    page.click("#map g.obj[data-id='box_2']", modifiers=["Shift"], position={"x": 3, "y": 3})  # box_2, not the ball in it: hypothesized
+    expect(page.locator("#map g.obj.predicted[data-id='box_2']")).to_have_count(1)
     page.click("#btn-submit")
     assert wait_for(lambda: stored(ws, it["id"]) is not None)
     d = stored(ws, it["id"])
     assert d["groundings"]["0"]["behavior"] == ["retrieve(ball_2)"] and d["origin"]["annotator"] == "ana"
+    assert d["context"] == {"world": "kitchen", "predicted": ["box_2"]}
     expect(page.locator("#ed-id")).not_to_have_text(it["id"])  # submit and next
     assert page.errors == []
 

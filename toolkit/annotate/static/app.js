@@ -26,7 +26,7 @@ const DEFAULT_KEYS = {
   next_item: "n", submit: "s", validate: "v", undo: "u", next_phrase: "j", prev_phrase: "k",
   next_target: "]", prev_target: "[", navigate: "1", retrieve: "2", pickup: "3", edit_tree: "e",
   edit_text: "i", approve: "a", reject: "x", view_queue: "q", view_review: "r", view_corpus: "c",
-  view_agreement: "g", view_retrain: "t", help: "?",
+  view_agreement: "g", view_retrain: "t", help: "?", hypothesize: "h",
 };
 const KEY_HELP = {
   next_item: "open the next queue item", submit: "submit and next", validate: "validate", undo: "undo the last edit",
@@ -35,6 +35,7 @@ const KEY_HELP = {
   pickup: "behavior: pickup", edit_tree: "edit the tree", edit_text: "edit the text", approve: "approve (review)",
   reject: "reject (review)", view_queue: "queue", view_review: "review", view_corpus: "corpus",
   view_agreement: "agreement", view_retrain: "retrain", help: "this help",
+  hypothesize: "mark the target hypothesized (not seen) or seen again; shift-click on the map does it for any object",
 };
 
 const S = {
@@ -285,7 +286,7 @@ function renderMap(m, target) {
     const t = s("title", {});
     t.textContent = o.id + " (" + o.class + ")" + (rels[o.id] ? ": " + rels[o.id].join(", ") : "") + (o.predicted ? " [hypothesized]" : "");
     g.append(t);
-    g.addEventListener("click", () => pickTarget(o.id));
+    g.addEventListener("click", (ev) => (ev.shiftKey ? togglePredicted(o.id) : pickTarget(o.id)));
     svg.append(g);
   }
   const held = new Set(m.relations.filter((r) => r.relation === "inside" || r.relation === "on").map((r) => r.subject));
@@ -301,6 +302,15 @@ function renderMap(m, target) {
 function pickTarget(id) {
   const b = rootBehavior(S.ed.doc);
   setBehavior(b ? b.type : (S.ed.proposal.behavior || { type: "navigate" }).type, id);
+}
+function togglePredicted(id) {
+  // a hypothesized object is one the robot has not seen (the context's "predicted" list); the models
+  // ground differently then, so the proposal is made again for the new context (undo brings it back)
+  const c = clone(S.ed.doc.context || {});
+  const set = new Set(c.predicted || []);
+  if (set.has(id)) set.delete(id); else set.add(id);
+  if (set.size) c.predicted = [...set].sort(); else delete c.predicted;
+  reground(S.ed.doc.text, S.ed.doc.tree, c);
 }
 function cycleTarget(step) {
   const m = S.ed && S.ed.proposal.map;
@@ -489,6 +499,7 @@ const ACTIONS = {
   reject: () => S.view === "review" && ($("review-comment").value ? doReview("reject") : $("review-comment").focus()),
   view_queue: () => show("queue"), view_review: () => show("review"), view_corpus: () => show("corpus"),
   view_agreement: () => show("agreement"), view_retrain: () => show("retrain"), help: () => openHelp(),
+  hypothesize: () => { const b = S.view === "annotate" && rootBehavior(S.ed.doc); if (b) togglePredicted(b.target); },
 };
 function onKey(ev) {
   const tag = (ev.target.tagName || "").toLowerCase();
