@@ -11,6 +11,7 @@ Pages get a Content-Security-Policy without inline script, and the page renders 
 from __future__ import annotations
 
 import json
+import threading
 from importlib import resources
 from pathlib import Path
 
@@ -333,4 +334,14 @@ def serve(ws: Workspace, *, host: str = "127.0.0.1", port: int = 8765, model_dir
         raise AnnotateError(f"refusing to bind {host}: no users with tokens in {ws.meta / 'users.json'}; "
                             "add one with `aptk annotate user add NAME` (or bind 127.0.0.1)")
     app = create_app(ws, model_dir, allowed_hosts=allowed_hosts_for(host, port), double_share=double_share)
+    st: App = app.app.state.annotate  # type: ignore[attr-defined]
+
+    def warm() -> None:  # read the corpus and load the models before the first request needs them
+        st.index.rows()
+        try:
+            st.models.get()
+        except AptkError:
+            pass  # reported on the first proposal
+
+    threading.Thread(target=warm, daemon=True).start()
     uvicorn.run(app, host=host, port=port, log_level="warning", access_log=False)

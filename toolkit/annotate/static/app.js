@@ -310,7 +310,14 @@ function togglePredicted(id) {
   const set = new Set(c.predicted || []);
   if (set.has(id)) set.delete(id); else set.add(id);
   if (set.size) c.predicted = [...set].sort(); else delete c.predicted;
-  reground(S.ed.doc.text, S.ed.doc.tree, c);
+  const keep = rootBehavior(S.ed.doc);
+  reground(S.ed.doc.text, S.ed.doc.tree, c).then(() => {
+    // the annotator's choice of behavior stays (the new proposal is one undo away)
+    if (!keep || !S.ed.proposal.map || !S.ed.proposal.map.objects.some((o) => o.id === keep.target)) return;
+    for (const ph of S.ed.proposal.phrases)
+      if ((ph.label === "S" || ph.label === "VP") && S.ed.doc.groundings[ph.path]) S.ed.doc.groundings[ph.path].behavior = [keep.type + "(" + keep.target + ")"];
+    renderEditor();
+  });
 }
 function cycleTarget(step) {
   const m = S.ed && S.ed.proposal.map;
