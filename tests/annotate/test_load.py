@@ -75,6 +75,7 @@ def test_eight_clients_save_and_read(ws, crowd, grounder):
             t.start()
         for t in threads:
             t.join(SECONDS + 60)
+    print(f"8 clients, {SECONDS:.0f} s: {len(accepted)} saves accepted, {len(refused)} refused with 409, {reads[0]} reads")
     assert other == []
     assert len(accepted) >= 20 and len(refused) >= 1 and reads[0] >= 20, (len(accepted), len(refused), reads[0])
     for eid in docs:
