@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 
 def quat_from_yaw(yaw: float) -> tuple[float, float, float, float]:
@@ -129,7 +130,7 @@ class Transform:
     def __matmul__(self, other: "Transform") -> "Transform":
         return Transform.from_matrix(self.matrix() @ other.matrix())
 
-    def apply(self, points: np.ndarray) -> np.ndarray:
+    def apply(self, points: npt.ArrayLike) -> np.ndarray:
         """Transform an (N, 3) or (3,) array of points from the child frame to the parent frame."""
         p = np.asarray(points, dtype=float)
         r = quat_to_matrix(self.rotation)

@@ -100,7 +100,8 @@ class Executive:
             return None
         pts = [self.grid.to_point(c) for c in smooth(blocked, cells)[1:]]
         if goal == self.grid.to_cell(*goal_xy):
-            pts = pts[:-1] + [tuple(goal_xy)] if pts else [tuple(goal_xy)]
+            end = (goal_xy[0], goal_xy[1])
+            pts = pts[:-1] + [end] if pts else [end]
         return pts
 
     def act(self, pose: Transform, behavior: Behavior | None, objects: Iterable[WorldObject] = ()) -> Motion:

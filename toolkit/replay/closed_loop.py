@@ -271,7 +271,8 @@ class _Episode:
         """Looked long enough at a hypothesized target, or blocked on the way: discount the place."""
         cand = self.pipe.best
         if cand is not None and res.behavior is not None:
-            vp = robot.translation[:2] if motion.status is MotionStatus.LOOKING else res.behavior.goal[:2]
+            goal = res.behavior.goal
+            vp = robot.translation[:2] if motion.status is MotionStatus.LOOKING or goal is None else goal[:2]
             self.pipe.mark_looked(cand.target.position[:2], vp)
             t = cand.target
             self.log(f"looked at {t.class_name}? at ({t.position[0]:.1f}, {t.position[1]:.1f}) for {self.ex.looks} cycles: "

@@ -123,8 +123,11 @@ def check_compute(value: str) -> None:
 class Clock(Protocol):
     """What the closed loop charges its simulated clock for computing."""
 
-    name: str
-    deterministic: bool
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def deterministic(self) -> bool: ...
 
     def cycle_s(self, detectors: Sequence[str], wall_s: float) -> float: ...
 

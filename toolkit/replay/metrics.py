@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 from ..messages import StepResult
 
@@ -114,7 +114,7 @@ def ratio(a: Any, b: Any) -> str:
     return f"{a / b:.2f}"
 
 
-def format_table(columns: list[tuple[str, dict[str, Any]]], ratios: list[tuple[int, int]] = ()) -> str:
+def format_table(columns: list[tuple[str, dict[str, Any]]], ratios: Sequence[tuple[int, int]] = ()) -> str:
     """Table 1 rows against the given columns; ``ratios`` adds columns ``col[i] / col[j]``."""
     heads = [lbl for lbl, _ in columns] + [f"{columns[i][0]}/{columns[j][0]}" for i, j in ratios]
     label_w = max(len(l) for _, l in TABLE1_ROWS)
