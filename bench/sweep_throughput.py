@@ -43,18 +43,26 @@ def spec_of(seeds: str, max_cycles: int, where: Path, worlds: str = "[indoor-con
 
 def timed(executor, spec, out: Path) -> dict:
     s = run_sweep(spec, out, executor, quiet=True)
-    assert s.failed == 0 or all("WorldSpecError" in (out / "logs" / f"{k}.log").read_text() for k in s.failed_keys), s.failed_keys
+    assert s.failed == 0 or all("WorldSpecError" in (out / "logs" / f"{k}.log").read_text() for k in s.failed_keys), (
+        s.failed_keys
+    )
     cpu = [c for c in rows.read_rows(out, ["cpu_s"]).column("cpu_s").to_pylist() if c is not None]
-    return {"episodes": s.ran, "wall_s": s.wall_s, "episodes_per_s": s.ran / s.wall_s if s.wall_s else None,
-            "episode_cpu_s_mean": statistics.mean(cpu) if cpu else None,
-            "bookkeeping_ms_mean": 1000 * statistics.mean(s.bookkeeping_s) if s.bookkeeping_s else None,
-            "bookkeeping_ms_max": 1000 * max(s.bookkeeping_s) if s.bookkeeping_s else None,
-            "bookkeeping_cpu_ms_mean": 1000 * statistics.mean(s.bookkeeping_cpu_s) if s.bookkeeping_cpu_s else None}
+    return {
+        "episodes": s.ran,
+        "wall_s": s.wall_s,
+        "episodes_per_s": s.ran / s.wall_s if s.wall_s else None,
+        "episode_cpu_s_mean": statistics.mean(cpu) if cpu else None,
+        "bookkeeping_ms_mean": 1000 * statistics.mean(s.bookkeeping_s) if s.bookkeeping_s else None,
+        "bookkeeping_ms_max": 1000 * max(s.bookkeeping_s) if s.bookkeeping_s else None,
+        "bookkeeping_cpu_ms_mean": 1000 * statistics.mean(s.bookkeeping_cpu_s) if s.bookkeeping_cpu_s else None,
+    }
 
 
 def warm(executor, tmp: Path, name: str, n: int, max_cycles: int) -> None:
     """Every worker loads the models once (an episode each), outside the timing."""
-    run_sweep(spec_of(f"1000-{999 + n}", max_cycles, tmp, "[outdoor-exploratory]"), tmp / f"{name}-warm", executor, quiet=True)
+    run_sweep(
+        spec_of(f"1000-{999 + n}", max_cycles, tmp, "[outdoor-exploratory]"), tmp / f"{name}-warm", executor, quiet=True
+    )
 
 
 def rounds(executors: dict, tmp: Path, n: int, max_cycles: int, n_rounds: int) -> dict:
@@ -66,8 +74,11 @@ def rounds(executors: dict, tmp: Path, n: int, max_cycles: int, n_rounds: int) -
         for name, ex in executors.items():
             res = timed(ex, spec, tmp / f"{name}-{r}")
             per[name].append(res)
-            print(f"round {r + 1}: {name:>9}: {res['episodes']} episodes in {res['wall_s']:.1f} s = "
-                  f"{res['episodes_per_s']:.3f} episodes/s, {res['episode_cpu_s_mean']:.2f} CPU-s per episode", flush=True)
+            print(
+                f"round {r + 1}: {name:>9}: {res['episodes']} episodes in {res['wall_s']:.1f} s = "
+                f"{res['episodes_per_s']:.3f} episodes/s, {res['episode_cpu_s_mean']:.2f} CPU-s per episode",
+                flush=True,
+            )
     return per
 
 
@@ -79,7 +90,12 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=3, help="rounds of (1 worker, 2 workers, Ray) runs")
     args = ap.parse_args(argv)
     load0 = os.getloadavg()
-    res: dict = {"cores": os.cpu_count(), "loadavg_before": load0, "episodes": args.episodes, "max_cycles": args.max_cycles}
+    res: dict = {
+        "cores": os.cpu_count(),
+        "loadavg_before": load0,
+        "episodes": args.episodes,
+        "max_cycles": args.max_cycles,
+    }
     with tempfile.TemporaryDirectory(prefix="aptk-bench-sweep-") as d:
         tmp = Path(d)
         # 2. per-episode overhead on do-nothing episodes (first: it needs only a cheap warm-up)
@@ -92,7 +108,9 @@ def main(argv=None) -> int:
         try:
             run_sweep(spec_of("0", 1, tmp, "[broken/w0.yaml]"), tmp / "noop-warm", one, quiet=True)
             res["noop_local"] = timed(one, spec_of("0", 1, tmp, wl), tmp / "noop")
-            res["noop_local"]["overhead_ms_per_episode"] = 1000 * res["noop_local"]["wall_s"] / res["noop_local"]["episodes"]
+            res["noop_local"]["overhead_ms_per_episode"] = (
+                1000 * res["noop_local"]["wall_s"] / res["noop_local"]["episodes"]
+            )
             t0 = time.perf_counter()
             ray = RayPool("auto", 2)
             res["ray_start_s"] = time.perf_counter() - t0
@@ -109,9 +127,16 @@ def main(argv=None) -> int:
                 ray.close()
         # key computation per episode on a 10,000-episode grid (generated families: no world is made)
         t0 = time.perf_counter()
-        big = parse_spec_text("closed_loop: {families: {indoor: 0-2499, outdoor: 0-2499}}\nmodes: [ap, ep]\n", str(tmp / "big.yaml"), base=tmp)
-        res["spec_10k"] = {"episodes": len(big.episodes), "parse_s": time.perf_counter() - t0,
-                           "ms_per_episode": 1000 * (time.perf_counter() - t0) / len(big.episodes)}
+        big = parse_spec_text(
+            "closed_loop: {families: {indoor: 0-2499, outdoor: 0-2499}}\nmodes: [ap, ep]\n",
+            str(tmp / "big.yaml"),
+            base=tmp,
+        )
+        res["spec_10k"] = {
+            "episodes": len(big.episodes),
+            "parse_s": time.perf_counter() - t0,
+            "ms_per_episode": 1000 * (time.perf_counter() - t0) / len(big.episodes),
+        }
     res["loadavg_after"] = os.getloadavg()
     rr = res["rounds"]
     eps = {k: [x["episodes_per_s"] for x in v] for k, v in rr.items()}
@@ -120,20 +145,37 @@ def main(argv=None) -> int:
     over = res["noop_local"]["overhead_ms_per_episode"]
     cpu1 = statistics.median(x["episode_cpu_s_mean"] for x in rr["1 worker"])
     cpu2 = statistics.median(x["episode_cpu_s_mean"] for x in rr["2 workers"])
-    res["ratios"] = {"two_over_one": scale, "ray_overhead_vs_local": ray_over, "overhead_ms_per_episode_local": over,
-                     "overhead_ms_per_episode_ray": res["noop_ray"]["overhead_ms_per_episode"],
-                     "episode_cpu_two_over_one": cpu2 / cpu1, "per_round_episodes_per_s": eps}
-    res["targets"] = {"two_over_one >= 1.7": scale >= 1.7, "ray_overhead <= 0.10": ray_over <= 0.10,
-                      "overhead_ms_per_episode <= 50": over <= 50}
+    res["ratios"] = {
+        "two_over_one": scale,
+        "ray_overhead_vs_local": ray_over,
+        "overhead_ms_per_episode_local": over,
+        "overhead_ms_per_episode_ray": res["noop_ray"]["overhead_ms_per_episode"],
+        "episode_cpu_two_over_one": cpu2 / cpu1,
+        "per_round_episodes_per_s": eps,
+    }
+    res["targets"] = {
+        "two_over_one >= 1.7": scale >= 1.7,
+        "ray_overhead <= 0.10": ray_over <= 0.10,
+        "overhead_ms_per_episode <= 50": over <= 50,
+    }
     write_json_atomic(OUT, res)
-    print(f"two workers / one: {scale:.2f}x, median of {len(eps['1 worker'])} rounds (target >= 1.7; load average {load0[0]:.1f} before, {res['loadavg_after'][0]:.1f} after, "
-          f"{os.cpu_count()} cores; CPU-s per episode {cpu1:.2f} with one worker, {cpu2:.2f} with two)")
-    print(f"Ray (2 CPUs) vs local pool (2 workers): {100 * ray_over:+.1f}% time per episode, median of the rounds (target <= +10%); "
-          f"Ray start-up {res['ray_start_s']:.1f} s, not counted")
-    print(f"per-episode scheduling + bookkeeping: {over:.1f} ms local, {res['noop_ray']['overhead_ms_per_episode']:.1f} ms Ray "
-          f"(target <= 50 ms); driver bookkeeping {res['noop_local']['bookkeeping_ms_mean']:.1f} ms wall, "
-          f"{res['noop_local']['bookkeeping_cpu_ms_mean']:.1f} ms CPU per episode; "
-          f"keys {res['spec_10k']['ms_per_episode']:.3f} ms per episode over {res['spec_10k']['episodes']} episodes")
+    print(
+        f"two workers / one: {scale:.2f}x, median of {len(eps['1 worker'])} rounds (target >= 1.7; "
+        f"load average {load0[0]:.1f} before, {res['loadavg_after'][0]:.1f} after, "
+        f"{os.cpu_count()} cores; CPU-s per episode {cpu1:.2f} with one worker, {cpu2:.2f} with two)"
+    )
+    print(
+        f"Ray (2 CPUs) vs local pool (2 workers): {100 * ray_over:+.1f}% time per episode, median of the rounds "
+        "(target <= +10%); "
+        f"Ray start-up {res['ray_start_s']:.1f} s, not counted"
+    )
+    print(
+        f"per-episode scheduling + bookkeeping: {over:.1f} ms local, "
+        f"{res['noop_ray']['overhead_ms_per_episode']:.1f} ms Ray "
+        f"(target <= 50 ms); driver bookkeeping {res['noop_local']['bookkeeping_ms_mean']:.1f} ms wall, "
+        f"{res['noop_local']['bookkeeping_cpu_ms_mean']:.1f} ms CPU per episode; "
+        f"keys {res['spec_10k']['ms_per_episode']:.3f} ms per episode over {res['spec_10k']['episodes']} episodes"
+    )
     print(f"wrote {OUT}")
     return 0
 

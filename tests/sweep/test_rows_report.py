@@ -25,12 +25,33 @@ seeds: 0-2
 
 def entry(mode: str, first: float | None, second: float | None) -> dict:
     t1 = {k: 0.0 for k in TABLE1_KEYS}
-    t1.update(first_task_time_s=first, second_task_time_s=second, first_task_success=first is not None,
-              second_task_success=second is not None, total_detected_objects=7)
-    tasks = [{"text": "retrieve the ball inside the box", "behavior": "retrieve", "chosen_target": "obj1",
-              "success": first is not None, "time_s": first, "cycles": 12}]
-    return {"mode": mode, "source": {"kind": "closed_loop", "world": "w", "dataset": None}, "config": {"mode": mode, "compute": "husky-2019"},
-            "table1": t1, "tasks": tasks, "stages": {}, "counts": {"cycles": 12, "sim_time_s": 100.0}, "detectors": [["ball"]]}
+    t1.update(
+        first_task_time_s=first,
+        second_task_time_s=second,
+        first_task_success=first is not None,
+        second_task_success=second is not None,
+        total_detected_objects=7,
+    )
+    tasks = [
+        {
+            "text": "retrieve the ball inside the box",
+            "behavior": "retrieve",
+            "chosen_target": "obj1",
+            "success": first is not None,
+            "time_s": first,
+            "cycles": 12,
+        }
+    ]
+    return {
+        "mode": mode,
+        "source": {"kind": "closed_loop", "world": "w", "dataset": None},
+        "config": {"mode": mode, "compute": "husky-2019"},
+        "table1": t1,
+        "tasks": tasks,
+        "stages": {},
+        "counts": {"cycles": 12, "sim_time_s": 100.0},
+        "detectors": [["ball"]],
+    }
 
 
 @pytest.fixture()
@@ -43,7 +64,9 @@ def sweep(tmp_path):
             row = rows.error_row(ep, ValueError("boom"))
         else:
             ap = ep.mode == "ap"
-            row = rows.row_from_entry(ep, entry(ep.mode, (100.0 if ap else 200.0) + ep.seed, None if ep.seed == 1 else 50.0), world_hash="h")
+            row = rows.row_from_entry(
+                ep, entry(ep.mode, (100.0 if ap else 200.0) + ep.seed, None if ep.seed == 1 else 50.0), world_hash="h"
+            )
         row.update(wall_s=10.0 + i, host="h1", pid=1, started_utc="t")
         rows.write_log(out, ep.key, "log\n")
         rows.write_row(out, row)

@@ -34,9 +34,13 @@ def write_spec(tmp_path: Path, body: str) -> Path:
 
 def test_broken_world_is_an_error_row_and_the_sweep_goes_on(tmp_path, capsys):
     text = (Path(__file__).resolve().parents[2] / "toolkit/sim/worlds/indoor-controlled.yaml").read_text()
-    (tmp_path / "broken.yaml").write_text(text.replace("robot_start: {x: 1.0, y: 4.0, yaw: 0.0}", "robot_start: {x: 1.0}"))
-    spec = write_spec(tmp_path, "closed_loop:\n  worlds: [broken.yaml, outdoor-exploratory]\nmodes: [ap]\n"
-                                f"config: {{{CLOCK}max_cycles: 1}}\n")
+    (tmp_path / "broken.yaml").write_text(
+        text.replace("robot_start: {x: 1.0, y: 4.0, yaw: 0.0}", "robot_start: {x: 1.0}")
+    )
+    spec = write_spec(
+        tmp_path,
+        f"closed_loop:\n  worlds: [broken.yaml, outdoor-exploratory]\nmodes: [ap]\nconfig: {{{CLOCK}max_cycles: 1}}\n",
+    )
     out = tmp_path / "sw"
     rc = main(["sweep", "run", str(spec), "--out", str(out), "--workers", "1", "--quiet"])
     printed = capsys.readouterr().out
@@ -58,13 +62,29 @@ def test_broken_world_is_an_error_row_and_the_sweep_goes_on(tmp_path, capsys):
 
 
 def _sweep_cmd(spec: Path, out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "toolkit", "sweep", "run", str(spec), "--out", str(out), "--workers", "1", "--quiet", *extra]
+    return [
+        sys.executable,
+        "-m",
+        "toolkit",
+        "sweep",
+        "run",
+        str(spec),
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--quiet",
+        *extra,
+    ]
 
 
 @pytest.mark.slow
 def test_sigkill_mid_sweep_then_resume_runs_every_episode_exactly_once(tmp_path):
-    spec = write_spec(tmp_path, "closed_loop:\n  worlds: [indoor-controlled, outdoor-exploratory]\nmodes: [ap, ep]\n"
-                                f"seeds: 0-1\nconfig: {{{CLOCK}max_cycles: 1}}\n")
+    spec = write_spec(
+        tmp_path,
+        "closed_loop:\n  worlds: [indoor-controlled, outdoor-exploratory]\nmodes: [ap, ep]\n"
+        f"seeds: 0-1\nconfig: {{{CLOCK}max_cycles: 1}}\n",
+    )
     keys = {e.key for e in load_spec(spec).episodes}
     assert len(keys) == 8
     out = tmp_path / "sw"
@@ -97,8 +117,11 @@ def test_sigkill_mid_sweep_then_resume_runs_every_episode_exactly_once(tmp_path)
 
 
 def _pool_workers(pid: int) -> list[psutil.Process]:
-    return [c for c in psutil.Process(pid).children(recursive=True)
-            if "spawn_main" in " ".join(c.cmdline()) and "resource_tracker" not in " ".join(c.cmdline())]
+    return [
+        c
+        for c in psutil.Process(pid).children(recursive=True)
+        if "spawn_main" in " ".join(c.cmdline()) and "resource_tracker" not in " ".join(c.cmdline())
+    ]
 
 
 @pytest.mark.slow
@@ -106,8 +129,11 @@ def test_a_killed_worker_requeues_its_episodes_then_makes_error_rows(tmp_path):
     """The OOM killer's view of a sweep: a pool worker SIGKILLed mid-episode. The first time its episodes go
     back to the queue; episodes in the pool when it breaks twice become WorkerDied rows; --retry-failed
     reruns them."""
-    spec = write_spec(tmp_path, "closed_loop:\n  worlds: [indoor-controlled, outdoor-exploratory]\nmodes: [ap, ep]\n"
-                                f"config: {{{CLOCK}max_cycles: 1}}\n")
+    spec = write_spec(
+        tmp_path,
+        "closed_loop:\n  worlds: [indoor-controlled, outdoor-exploratory]\nmodes: [ap, ep]\n"
+        f"config: {{{CLOCK}max_cycles: 1}}\n",
+    )
     out = tmp_path / "sw"
     proc = subprocess.Popen(_sweep_cmd(spec, out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 240
@@ -138,16 +164,30 @@ def test_a_killed_worker_requeues_its_episodes_then_makes_error_rows(tmp_path):
 
 # Fields that depend on where and when an episode ran; with the measured clock also every time the clock
 # charged (the wall time of this machine's work), so only the behavior is compared then.
-MEASURED_TIME_FIELDS = ("behavior_inference_s_per_world", "perception_loop_period_s", "past_observation_analysis_s",
-                        "first_task_time_s", "second_task_time_s", "tasks_json", "counts_json", "sim_time_s")
+MEASURED_TIME_FIELDS = (
+    "behavior_inference_s_per_world",
+    "perception_loop_period_s",
+    "past_observation_analysis_s",
+    "first_task_time_s",
+    "second_task_time_s",
+    "tasks_json",
+    "counts_json",
+    "sim_time_s",
+)
 
 
 @pytest.mark.slow
 def test_local_pool_and_ray_cluster_give_identical_rows(tmp_path):
-    spec = write_spec(tmp_path, "closed_loop:\n  worlds: [indoor-controlled, outdoor-exploratory]\nmodes: [ap, ep]\n"
-                                f"config: {{{CLOCK}max_cycles: 2}}\n")
+    spec = write_spec(
+        tmp_path,
+        "closed_loop:\n  worlds: [indoor-controlled, outdoor-exploratory]\nmodes: [ap, ep]\n"
+        f"config: {{{CLOCK}max_cycles: 2}}\n",
+    )
     assert main(["sweep", "run", str(spec), "--out", str(tmp_path / "local"), "--workers", "2", "--quiet"]) == 0
-    assert main(["sweep", "run", str(spec), "--out", str(tmp_path / "ray"), "--ray", "auto", "--workers", "2", "--quiet"]) == 0
+    assert (
+        main(["sweep", "run", str(spec), "--out", str(tmp_path / "ray"), "--ray", "auto", "--workers", "2", "--quiet"])
+        == 0
+    )
     a = pd.read_parquet(tmp_path / "local" / rows.RESULTS)
     b = pd.read_parquet(tmp_path / "ray" / rows.RESULTS)
     assert len(a) == 4 and a["error"].isna().all() and b["error"].isna().all()
@@ -167,8 +207,11 @@ def test_replay_episodes_run_the_open_loop_replay_of_a_dataset(tmp_path, capsys)
 
     record_run(load_world("indoor-controlled"), tmp_path / "short.bag", seed=1, max_frames=45, quiet=True)
     ingest([tmp_path / "short.bag"], tmp_path / "ds", IngestOptions(force=True, quiet=True))
-    spec = write_spec(tmp_path, "replay:\n  datasets: [ds, missing-ds]\n  perception_hz: 3\n"
-                                "  instructions: ['t=0.5:retrieve the ball inside the box']\nmodes: [ap]\n")
+    spec = write_spec(
+        tmp_path,
+        "replay:\n  datasets: [ds, missing-ds]\n  perception_hz: 3\n"
+        "  instructions: ['t=0.5:retrieve the ball inside the box']\nmodes: [ap]\n",
+    )
     eps = load_spec(spec).episodes
     assert [e.family for e in eps] == ["dataset", "dataset"] and eps[1].content_hash.startswith("missing-")
     out = tmp_path / "sw"

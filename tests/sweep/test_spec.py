@@ -66,20 +66,43 @@ def test_key_covers_the_runconfig_defaults():
     assert "max_cycles" in RunConfig().to_dict()
 
 
-@pytest.mark.parametrize("text,line,words", [
-    ("closed_loop: {worlds: [indoor-controlled]}\nmodez: [ap]\n", 2, ["modez", "did you mean 'modes'"]),
-    ("closed_loop: {worlds: [indoor-controlled]}\nvary:\n  particels: [5, 10]\n", 3, ["vary.particels", "did you mean 'particles'"]),
-    ("closed_loop: {worlds: [indoor-controlled]}\nconfig:\n  max_cycles: many\n", 3, ["config.max_cycles", "'many'"]),
-    ("closed_loop: {worlds: [indoor-controlled]}\nvary:\n  particles:\n    - 10\n    - 0\n", 5, ["vary.particles[1]", "particles must be in"]),
-    ("closed_loop: {worlds: [indoor-controlled]}\nmodes: [ap, xp]\n", 2, ["modes[1]", "unknown mode 'xp'"]),
-    ("closed_loop:\n  families:\n    indor: 0-3\n", 3, ["closed_loop.families.indor", "did you mean 'indoor'"]),
-    ("closed_loop:\n  worlds: [indoor-controlled]\n  familes: {indoor: 1}\n", 3, ["closed_loop.familes", "did you mean 'families'"]),
-    ("closed_loop: {worlds: [no-such-world]}\n", 1, ["closed_loop.worlds[0]", "no world 'no-such-world'"]),
-    ("closed_loop: {worlds: [indoor-controlled]}\nseeds: 5-2\n", 2, ["seeds", "ends before it starts"]),
-    ("closed_loop: {worlds: [indoor-controlled]}\nconfig: {seed: 3}\n", 2, ["config.seed", "seeds:"]),
-    ("closed_loop: {worlds: [indoor-controlled]\nmodes: [ap]\n", 2, ["not valid YAML"]),
-    ("closed_loop: {worlds: [indoor-controlled]}\nconfig: {compute: husky-2091}\n", 2, ["config.compute", "husky-2091"]),
-])
+@pytest.mark.parametrize(
+    "text,line,words",
+    [
+        ("closed_loop: {worlds: [indoor-controlled]}\nmodez: [ap]\n", 2, ["modez", "did you mean 'modes'"]),
+        (
+            "closed_loop: {worlds: [indoor-controlled]}\nvary:\n  particels: [5, 10]\n",
+            3,
+            ["vary.particels", "did you mean 'particles'"],
+        ),
+        (
+            "closed_loop: {worlds: [indoor-controlled]}\nconfig:\n  max_cycles: many\n",
+            3,
+            ["config.max_cycles", "'many'"],
+        ),
+        (
+            "closed_loop: {worlds: [indoor-controlled]}\nvary:\n  particles:\n    - 10\n    - 0\n",
+            5,
+            ["vary.particles[1]", "particles must be in"],
+        ),
+        ("closed_loop: {worlds: [indoor-controlled]}\nmodes: [ap, xp]\n", 2, ["modes[1]", "unknown mode 'xp'"]),
+        ("closed_loop:\n  families:\n    indor: 0-3\n", 3, ["closed_loop.families.indor", "did you mean 'indoor'"]),
+        (
+            "closed_loop:\n  worlds: [indoor-controlled]\n  familes: {indoor: 1}\n",
+            3,
+            ["closed_loop.familes", "did you mean 'families'"],
+        ),
+        ("closed_loop: {worlds: [no-such-world]}\n", 1, ["closed_loop.worlds[0]", "no world 'no-such-world'"]),
+        ("closed_loop: {worlds: [indoor-controlled]}\nseeds: 5-2\n", 2, ["seeds", "ends before it starts"]),
+        ("closed_loop: {worlds: [indoor-controlled]}\nconfig: {seed: 3}\n", 2, ["config.seed", "seeds:"]),
+        ("closed_loop: {worlds: [indoor-controlled]\nmodes: [ap]\n", 2, ["not valid YAML"]),
+        (
+            "closed_loop: {worlds: [indoor-controlled]}\nconfig: {compute: husky-2091}\n",
+            2,
+            ["config.compute", "husky-2091"],
+        ),
+    ],
+)
 def test_spec_errors_name_field_and_line(text, line, words):
     with pytest.raises(SpecError) as ei:
         spec(text)

@@ -12,37 +12,62 @@ def default_workers() -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sweep", help="many episodes and replays at once, locally or on a Ray cluster; resumable; HTML report",
-                       description="Run a grid of closed-loop episodes and replays (a sweep spec), resumably, and report on it.")
+    p = sub.add_parser(
+        "sweep",
+        help="many episodes and replays at once, locally or on a Ray cluster; resumable; HTML report",
+        description="Run a grid of closed-loop episodes and replays (a sweep spec), resumably, and report on it.",
+    )
     s = p.add_subparsers(dest="sweep_command", metavar="SUBCOMMAND")
     p.set_defaults(func=lambda a: (p.print_help(), 0)[1])
 
-    r = s.add_parser("run", help="run the spec's episodes that have no row yet",
-                     description="Run every episode of SPEC that has no row in --out yet; a rerun resumes.")
+    r = s.add_parser(
+        "run",
+        help="run the spec's episodes that have no row yet",
+        description="Run every episode of SPEC that has no row in --out yet; a rerun resumes.",
+    )
     r.add_argument("spec", help="a sweep spec file, or a bundled spec name (aptk sweep specs)")
     r.add_argument("--out", required=True, help="the sweep folder (made if missing; reused to resume)")
-    r.add_argument("--workers", type=int, default=None, help=f"local worker processes (default: the cores, {default_workers()} here); "
-                   "with --ray auto, the CPUs of the local Ray instance")
-    r.add_argument("--ray", metavar="auto|ADDRESS", default=None,
-                   help="run the episodes as Ray tasks: 'auto' starts a local Ray instance, else join the cluster at ADDRESS")
-    r.add_argument("--retry-failed", action="store_true", help="rerun the episodes whose rows are errors (replacing those rows)")
+    r.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help=f"local worker processes (default: the cores, {default_workers()} here); "
+        "with --ray auto, the CPUs of the local Ray instance",
+    )
+    r.add_argument(
+        "--ray",
+        metavar="auto|ADDRESS",
+        default=None,
+        help="run the episodes as Ray tasks: 'auto' starts a local Ray instance, else join the cluster at ADDRESS",
+    )
+    r.add_argument(
+        "--retry-failed", action="store_true", help="rerun the episodes whose rows are errors (replacing those rows)"
+    )
     r.add_argument("--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_run)
 
-    rp = s.add_parser("report", help="one self-contained HTML page about a sweep",
-                      description="Success rates with Wilson intervals, paired AP/EP ratios with bootstrap intervals, task "
-                                  "times, the slowest and failed episodes with their rerun commands, the spec.")
+    rp = s.add_parser(
+        "report",
+        help="one self-contained HTML page about a sweep",
+        description="Success rates with Wilson intervals, paired AP/EP ratios with bootstrap intervals, task "
+        "times, the slowest and failed episodes with their rerun commands, the spec.",
+    )
     rp.add_argument("sweep", help="the sweep folder")
     rp.add_argument("--out", default=None, help="the HTML file (default SWEEP/report.html)")
     rp.add_argument("--force", action="store_true", help="replace an existing report file")
     rp.set_defaults(func=cmd_report)
 
-    e = s.add_parser("episode", help="rerun one episode of a sweep alone, here, optionally recording it for Rerun",
-                     description="Rerun one episode of a sweep in this process and print its Table 1 (no row is written).")
+    e = s.add_parser(
+        "episode",
+        help="rerun one episode of a sweep alone, here, optionally recording it for Rerun",
+        description="Rerun one episode of a sweep in this process and print its Table 1 (no row is written).",
+    )
     e.add_argument("sweep", help="the sweep folder")
     e.add_argument("key", help="the episode's key (a prefix is enough)")
     e.add_argument("--rerun", metavar="OUT.rrd", help="write a Rerun recording of the episode")
-    e.add_argument("--json", metavar="PATH", help="write the result as JSON (and Parquet beside it), as aptk run --json")
+    e.add_argument(
+        "--json", metavar="PATH", help="write the result as JSON (and Parquet beside it), as aptk run --json"
+    )
     e.set_defaults(func=cmd_episode)
 
     ls = s.add_parser("specs", help="list the bundled sweep specs")
@@ -63,8 +88,10 @@ def cmd_run(args) -> int:
         summary = run_sweep(spec, out, executor, retry_failed=args.retry_failed, quiet=args.quiet)
     finally:
         executor.close()
-    print(f"ran {summary.ran} episode(s) in {summary.wall_s:.1f} s ({summary.skipped} had rows already): "
-          f"{summary.ran - summary.failed} ok, {summary.failed} failed")
+    print(
+        f"ran {summary.ran} episode(s) in {summary.wall_s:.1f} s ({summary.skipped} had rows already): "
+        f"{summary.ran - summary.failed} ok, {summary.failed} failed"
+    )
     from . import rows
 
     failed = sorted(rows.failed_keys(out) & {e.key for e in spec.episodes})
@@ -145,7 +172,11 @@ def compare_with_row(sweep_dir: Path, ep, entry) -> str:
         return f"the sweep's row is an error: {old['error']}"
     new = rows.row_from_entry(ep, entry, world_hash="")
     diff = [f"{k} {old.get(k)!r} -> {new.get(k)!r}" for k in BEHAVIOR_FIELDS if old.get(k) != new.get(k)]
-    return ("behaves as the sweep's row (" + ", ".join(BEHAVIOR_FIELDS) + ")") if not diff else "differs from the sweep's row: " + "; ".join(diff)
+    return (
+        ("behaves as the sweep's row (" + ", ".join(BEHAVIOR_FIELDS) + ")")
+        if not diff
+        else "differs from the sweep's row: " + "; ".join(diff)
+    )
 
 
 def cmd_specs(args) -> int:

@@ -13,7 +13,7 @@ from datetime import datetime, timezone
 from typing import Any
 
 from ..config import RunConfig
-from ..errors import AptkError
+from ..errors import AptkError, ConfigError
 from . import keys, rows
 from .spec import Episode
 
@@ -58,29 +58,49 @@ def load_world(ep: Episode):
 
     if ep.world_text is not None:
         return parse_world_text(ep.world_text, ep.world_path or ep.source)
+    if ep.world_seed is None:
+        raise ConfigError(f"episode {ep.key}: neither a world's text nor a generated world's seed")
     return generate_world(int(ep.world_seed), ep.family)
 
 
 def execute(ep: Episode, logger) -> tuple[dict[str, Any], str]:
     """Run ``ep`` with ``logger``; returns the result entry (as ``aptk run/replay --json`` writes) and the
     content hash of the world that ran ("" for a dataset without one)."""
-    if ep.kind == "closed_loop":
-        from ..replay.closed_loop import run_closed_loop
+    return _closed_loop(ep, logger) if ep.kind == "closed_loop" else _replay(ep, logger)
 
-        world = load_world(ep)
-        logger.log_truth(world.objects)
-        run = run_closed_loop(world, episode_config(ep, outdoor=world.environment == "outdoor"), logger=logger, quiet=True)
-        return run.entry, keys.file_content_hash(keys.canonical(world.raw))
+
+def _closed_loop(ep: Episode, logger) -> tuple[dict[str, Any], str]:
+    from ..replay.closed_loop import run_closed_loop
+
+    world = load_world(ep)
+    logger.log_truth(world.objects)
+    cfg = episode_config(ep, outdoor=world.environment == "outdoor")
+    run = run_closed_loop(world, cfg, logger=logger, quiet=True)
+    return run.entry, keys.file_content_hash(keys.canonical(world.raw))
+
+
+def _replay(ep: Episode, logger) -> tuple[dict[str, Any], str]:
     from ..dataset import Dataset
     from ..replay.open_loop import replay
 
+    if ep.dataset is None:
+        raise ConfigError(f"episode {ep.key}: a replay without a dataset")
     ds = Dataset.open(ep.dataset)
     world = ds.world()
     cfg = episode_config(ep, outdoor=world is not None and world.environment == "outdoor")
     p = ep.replay
     instr = [(float(t), str(s)) for t, s in p["instructions"]] if p.get("instructions") else None
-    run = replay(ds, cfg, instructions=instr, bounds=p.get("bounds"), perception_hz=p.get("perception_hz", 3.0),
-                 limit=p.get("limit"), logger=logger, quiet=True, dataset_path=str(ep.dataset))
+    run = replay(
+        ds,
+        cfg,
+        instructions=instr,
+        bounds=p.get("bounds"),
+        perception_hz=p.get("perception_hz", 3.0),
+        limit=p.get("limit"),
+        logger=logger,
+        quiet=True,
+        dataset_path=str(ep.dataset),
+    )
     return run.entry, keys.file_content_hash(keys.canonical(world.raw)) if world is not None else ""
 
 
@@ -92,12 +112,20 @@ def run_episode(ep: Episode, models: str) -> EpisodeResult:
     try:
         here = keys.models_version()
         if here != models:
-            raise ModelMismatch(f"host {socket.gethostname()} has models {here}, the sweep was keyed for {models}: "
-                                "install the same models on every worker")
+            raise ModelMismatch(
+                f"host {socket.gethostname()} has models {here}, the sweep was keyed for {models}: "
+                "install the same models on every worker"
+            )
         entry, world_hash = execute(ep, log)
         row = rows.row_from_entry(ep, entry, world_hash=world_hash)
     except Exception as e:  # noqa: BLE001 - every failure of one episode is that episode's error row
         log.lines.append(traceback.format_exc())
         row = rows.error_row(ep, e)
-    row.update(wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0, host=socket.gethostname(), pid=os.getpid(), started_utc=started)
+    row.update(
+        wall_s=time.perf_counter() - t0,
+        cpu_s=time.process_time() - c0,
+        host=socket.gethostname(),
+        pid=os.getpid(),
+        started_utc=started,
+    )
     return EpisodeResult(ep.key, row, "\n".join(log.lines) + "\n")

@@ -80,7 +80,9 @@ class LocalPool:
             # when numpy and torch are imported, which is before any initializer runs
             for k in THREAD_ENV:
                 os.environ.setdefault(k, "1")
-            self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker)
+            self._pool = cf.ProcessPoolExecutor(
+                self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker
+            )
         return self._pool
 
     def run(self, episodes: Iterable[Episode], models: str, on_result: OnResult) -> None:
@@ -113,15 +115,19 @@ class LocalPool:
                     if crashes[ep.key] < CRASHES:
                         retry.append(ep)
                         continue
-                    res = lost_result(ep, f"a worker process died {CRASHES} times while this episode was in the pool "
-                                          "(a crash or the out-of-memory killer)")
+                    res = lost_result(
+                        ep,
+                        f"a worker process died {CRASHES} times while this episode was in the pool "
+                        "(a crash or the out-of-memory killer)",
+                    )
                 on_result(res)
             if broken:  # everything still in the broken pool goes back to the queue
                 for ep in inflight.values():
                     crashes[ep.key] = crashes.get(ep.key, 0) + 1
                 todo = _chain(retry + list(inflight.values()), todo)
                 inflight.clear()
-                self._pool.shutdown(wait=False, cancel_futures=True)
+                if self._pool is not None:
+                    self._pool.shutdown(wait=False, cancel_futures=True)
                 self._pool = None
 
     def close(self) -> None:
@@ -137,8 +143,9 @@ def _chain(first, rest):
 
 class RayPool:
     """Ray tasks, one CPU each. ``address="auto"`` starts a local Ray instance with ``workers`` CPUs (or,
-    where ``RAY_ADDRESS`` is set, as inside ``ray job submit``, joins that cluster); any other address (``HOST:6379``, ``ray://HOST:10001``) joins that cluster, whose workers must have
-    the same aptk and models installed (see docs/scale.md)."""
+    where ``RAY_ADDRESS`` is set, as inside ``ray job submit``, joins that cluster); any other address
+    (``HOST:6379``, ``ray://HOST:10001``) joins that cluster, whose workers must have the same aptk and
+    models installed (see docs/scale.md)."""
 
     def __init__(self, address: str, workers: int | None = None) -> None:
         try:
@@ -151,15 +158,21 @@ class RayPool:
             if address == "auto" and os.environ.get("RAY_ADDRESS"):  # inside `ray job submit`: the job's cluster
                 ray.init(log_to_driver=False, configure_logging=False)
             elif address == "auto":
-                ray.init(num_cpus=workers or os.cpu_count(), include_dashboard=False, log_to_driver=False,
-                         configure_logging=False)
+                ray.init(
+                    num_cpus=workers or os.cpu_count(),
+                    include_dashboard=False,
+                    log_to_driver=False,
+                    configure_logging=False,
+                )
                 self._own = True
             else:
                 ray.init(address=address, log_to_driver=False, configure_logging=False)
         except Exception as e:  # noqa: BLE001 - connection and start-up errors of any kind
-            raise ExecutorError(f"cannot {'start a local Ray instance' if address == 'auto' else f'join the Ray cluster at {address}'}: {e}") from None
+            what = "start a local Ray instance" if address == "auto" else f"join the Ray cluster at {address}"
+            raise ExecutorError(f"cannot {what}: {e}") from None
         self.workers = int(ray.cluster_resources().get("CPU", 1))
-        self.where = f"Ray {'local instance' if self._own else 'cluster ' + (os.environ.get('RAY_ADDRESS', '') if address == 'auto' else address)}, {self.workers} CPUs"
+        joined = os.environ.get("RAY_ADDRESS", "") if address == "auto" else address
+        self.where = f"Ray {'local instance' if self._own else 'cluster ' + joined}, {self.workers} CPUs"
         self._task = ray.remote(num_cpus=1, max_retries=0)(run_episode)
 
     def run(self, episodes: Iterable[Episode], models: str, on_result: OnResult) -> None:
@@ -180,7 +193,11 @@ class RayPool:
                 ep = inflight.pop(ref)
                 try:
                     res = ray.get(ref)
-                except (ray.exceptions.WorkerCrashedError, ray.exceptions.RayTaskError, ray.exceptions.NodeDiedError) as e:
+                except (
+                    ray.exceptions.WorkerCrashedError,
+                    ray.exceptions.RayTaskError,
+                    ray.exceptions.NodeDiedError,
+                ) as e:
                     res = lost_result(ep, f"the Ray worker died while running this episode: {type(e).__name__}: {e}")
                 on_result(res)
 

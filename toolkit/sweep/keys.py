@@ -87,6 +87,12 @@ def dataset_content_hash(path: Path) -> str:
 def episode_key(kind: str, content: str, config_set: dict[str, Any], replay: dict[str, Any], models: str) -> str:
     from ..config import RunConfig
 
-    doc = {"kind": kind, "content": content, "defaults": RunConfig().to_dict(), "config": config_set,
-           "replay": replay, "models": models}
+    doc = {
+        "kind": kind,
+        "content": content,
+        "defaults": RunConfig().to_dict(),
+        "config": config_set,
+        "replay": replay,
+        "models": models,
+    }
     return _sha(canonical(doc))[:KEY_CHARS]

@@ -15,11 +15,27 @@ class SweepProgress:
         self.t0 = time.perf_counter()
         self._bar = None
         if progress_enabled(quiet):
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
 
-            self._bar = Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(),
-                                 TextColumn("[red]{task.fields[failed]} failed"), TextColumn("elapsed"), TimeElapsedColumn(),
-                                 TextColumn("left"), TimeRemainingColumn(), TextColumn("{task.fields[last]}"), transient=True)
+            self._bar = Progress(
+                TextColumn("[bold]sweep"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("[red]{task.fields[failed]} failed"),
+                TextColumn("elapsed"),
+                TimeElapsedColumn(),
+                TextColumn("left"),
+                TimeRemainingColumn(),
+                TextColumn("{task.fields[last]}"),
+                transient=True,
+            )
             self._bar.start()
             self._task = self._bar.add_task("sweep", total=total, failed=0, last=where)
 
@@ -37,8 +53,11 @@ class SweepProgress:
             eta = self.eta_s()
             left = f", about {eta / 60:.1f} min left" if eta is not None and self.done < self.total else ""
             status = f"FAILED ({error.splitlines()[0][:120]})" if error else "ok"
-            print(f"[{self.done}/{self.total}, {self.failed} failed{left}] {label}: {status} in {wall_s:.1f} s",
-                  file=sys.stderr, flush=True)
+            print(
+                f"[{self.done}/{self.total}, {self.failed} failed{left}] {label}: {status} in {wall_s:.1f} s",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def close(self) -> None:
         if self._bar is not None:

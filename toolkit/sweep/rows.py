@@ -27,16 +27,44 @@ LOGS = "logs"
 RESULTS = "results.parquet"
 
 SCHEMA = pa.schema(
-    [("key", pa.string()), ("kind", pa.string()), ("source", pa.string()), ("family", pa.string()),
-     ("world", pa.string()), ("world_seed", pa.int64()), ("dataset", pa.string()), ("mode", pa.string()),
-     ("seed", pa.int64()), ("varied_json", pa.string()), ("config_json", pa.string()), ("clock", pa.string())]
+    [
+        ("key", pa.string()),
+        ("kind", pa.string()),
+        ("source", pa.string()),
+        ("family", pa.string()),
+        ("world", pa.string()),
+        ("world_seed", pa.int64()),
+        ("dataset", pa.string()),
+        ("mode", pa.string()),
+        ("seed", pa.int64()),
+        ("varied_json", pa.string()),
+        ("config_json", pa.string()),
+        ("clock", pa.string()),
+    ]
     + [(k, pa.bool_() if k.endswith("_success") else pa.float64()) for k in TABLE1_KEYS]
-    + [("both_success", pa.bool_()), ("cycles", pa.int64()), ("detections", pa.int64()), ("behaviors_json", pa.string()),
-       ("tasks_json", pa.string()), ("counts_json", pa.string()), ("stages_json", pa.string()),
-       ("detectors_json", pa.string()), ("sim_time_s", pa.float64()), ("wall_s", pa.float64()), ("cpu_s", pa.float64()), ("host", pa.string()),
-       ("pid", pa.int64()), ("started_utc", pa.string()), ("error", pa.string()), ("error_type", pa.string()),
-       ("log", pa.string()), ("content_hash", pa.string()), ("world_hash", pa.string()), ("models", pa.string()),
-       ("aptk_version", pa.string())]
+    + [
+        ("both_success", pa.bool_()),
+        ("cycles", pa.int64()),
+        ("detections", pa.int64()),
+        ("behaviors_json", pa.string()),
+        ("tasks_json", pa.string()),
+        ("counts_json", pa.string()),
+        ("stages_json", pa.string()),
+        ("detectors_json", pa.string()),
+        ("sim_time_s", pa.float64()),
+        ("wall_s", pa.float64()),
+        ("cpu_s", pa.float64()),
+        ("host", pa.string()),
+        ("pid", pa.int64()),
+        ("started_utc", pa.string()),
+        ("error", pa.string()),
+        ("error_type", pa.string()),
+        ("log", pa.string()),
+        ("content_hash", pa.string()),
+        ("world_hash", pa.string()),
+        ("models", pa.string()),
+        ("aptk_version", pa.string()),
+    ]
 )
 # Fields that depend on where and when an episode ran, not on what it computed.
 PLACE_FIELDS = ("wall_s", "cpu_s", "host", "pid", "started_utc")
@@ -55,9 +83,20 @@ def aptk_version() -> str:
 
 
 def _base(ep: Episode) -> dict[str, Any]:
-    return {"key": ep.key, "kind": ep.kind, "source": ep.source, "family": ep.family, "world_seed": ep.world_seed,
-            "dataset": ep.dataset, "mode": ep.mode, "seed": ep.seed, "varied_json": json.dumps(ep.varied, sort_keys=True),
-            "content_hash": ep.content_hash, "log": f"{LOGS}/{ep.key}.log", "aptk_version": aptk_version()}
+    return {
+        "key": ep.key,
+        "kind": ep.kind,
+        "source": ep.source,
+        "family": ep.family,
+        "world_seed": ep.world_seed,
+        "dataset": ep.dataset,
+        "mode": ep.mode,
+        "seed": ep.seed,
+        "varied_json": json.dumps(ep.varied, sort_keys=True),
+        "content_hash": ep.content_hash,
+        "log": f"{LOGS}/{ep.key}.log",
+        "aptk_version": aptk_version(),
+    }
 
 
 def row_from_entry(ep: Episode, entry: dict[str, Any], *, world_hash: str) -> dict[str, Any]:
@@ -78,7 +117,9 @@ def row_from_entry(ep: Episode, entry: dict[str, Any], *, world_hash: str) -> di
         both_success=bool(t1.get("first_task_success") and t1.get("second_task_success")),
         cycles=int(counts.get("cycles", counts.get("frames_processed", 0))),
         detections=int(t1.get("total_detected_objects") or 0),
-        behaviors_json=json.dumps([[t.get("behavior"), t.get("chosen_target"), t.get("success")] for t in entry.get("tasks", [])]),
+        behaviors_json=json.dumps(
+            [[t.get("behavior"), t.get("chosen_target"), t.get("success")] for t in entry.get("tasks", [])]
+        ),
         tasks_json=json.dumps(entry.get("tasks", [])),
         counts_json=json.dumps(counts, sort_keys=True),
         stages_json=json.dumps(entry.get("stages", {}), sort_keys=True),
@@ -92,8 +133,12 @@ def row_from_entry(ep: Episode, entry: dict[str, Any], *, world_hash: str) -> di
 
 def error_row(ep: Episode, err: BaseException) -> dict[str, Any]:
     row = _base(ep)
-    row.update(error=f"{type(err).__name__}: {err}", error_type=type(err).__name__, config_json=json.dumps(ep.config, sort_keys=True),
-               world="")
+    row.update(
+        error=f"{type(err).__name__}: {err}",
+        error_type=type(err).__name__,
+        config_json=json.dumps(ep.config, sort_keys=True),
+        world="",
+    )
     return row
 
 

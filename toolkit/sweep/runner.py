@@ -53,13 +53,15 @@ class SweepSummary:
 def read_meta(sweep_dir: Path) -> dict:
     p = Path(sweep_dir) / META
     if not p.is_file():
-        raise SweepError(f"{sweep_dir}: not a sweep folder (no {META}); make one with `aptk sweep run SPEC --out {sweep_dir}`")
+        raise SweepError(
+            f"{sweep_dir}: not a sweep folder (no {META}); make one with `aptk sweep run SPEC --out {sweep_dir}`"
+        )
     try:
         d = json.loads(p.read_text(encoding="utf-8"))
     except json.JSONDecodeError as e:
         raise SweepError(f"{p}: not JSON ({e.msg} at line {e.lineno})") from None
     if not isinstance(d, dict) or d.get("format") != DIR_FORMAT:
-        raise SweepError(f"{p}: not an aptk sweep folder (expected \"format\": \"{DIR_FORMAT}\")")
+        raise SweepError(f'{p}: not an aptk sweep folder (expected "format": "{DIR_FORMAT}")')
     return d
 
 
@@ -84,12 +86,14 @@ def prepare(spec: SweepSpec, out: Path) -> dict:
     (out / rows.ROWS).mkdir(parents=True, exist_ok=True)
     (out / rows.LOGS).mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / SPEC_COPY, spec.text)
-    write_json_atomic(out / EPISODES, [e.to_dict() for e in spec.episodes], indent=None)
+    write_text_atomic(out / EPISODES, json.dumps([e.to_dict() for e in spec.episodes]) + "\n")
     write_json_atomic(out / META, meta)
     return meta
 
 
-def run_sweep(spec: SweepSpec, out: Path, executor: Executor, *, retry_failed: bool = False, quiet: bool = False) -> SweepSummary:
+def run_sweep(
+    spec: SweepSpec, out: Path, executor: Executor, *, retry_failed: bool = False, quiet: bool = False
+) -> SweepSummary:
     out = Path(out)
     meta = prepare(spec, out)
     done = rows.done_keys(out)
@@ -119,9 +123,16 @@ def run_sweep(spec: SweepSpec, out: Path, executor: Executor, *, retry_failed: b
     finally:
         progress.close()
         summary.wall_s = time.perf_counter() - t0
-        meta.setdefault("runs", []).append({"finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-                                            "where": executor.where, "ran": summary.ran, "failed": summary.failed,
-                                            "skipped": summary.skipped, "wall_s": round(summary.wall_s, 2)})
+        meta.setdefault("runs", []).append(
+            {
+                "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                "where": executor.where,
+                "ran": summary.ran,
+                "failed": summary.failed,
+                "skipped": summary.skipped,
+                "wall_s": round(summary.wall_s, 2),
+            }
+        )
         write_json_atomic(out / META, meta)
     summary.results = rows.compact(out)
     return summary

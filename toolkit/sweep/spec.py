@@ -158,7 +158,11 @@ _HINTS = typing.get_type_hints(RunConfig)
 def _check_value(r: _Reader, name: str, v: Any, path: tuple) -> Any:
     """Type-check a RunConfig value against the field's annotation (ints are fine for floats)."""
     hint = _HINTS[name]
-    args = typing.get_args(hint) if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union else (hint,)
+    args = (
+        typing.get_args(hint)
+        if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union
+        else (hint,)
+    )
     for t in args:
         t0 = typing.get_origin(t) or t
         if t is type(None) and v is None:
@@ -240,6 +244,7 @@ def parse_spec_text(text: str, source: str, base: Path | None = None) -> SweepSp
             r.fail(("vary", k), f"expected a non-empty list of values, got {vals!r}")
         axes.append((k, [_check_value(r, k, v, ("vary", k, i)) for i, v in enumerate(vals)]))
     combos = [dict(zip([a for a, _ in axes], vs)) for vs in itertools.product(*[v for _, v in axes])] or [{}]
+
     # each value must make a valid RunConfig: name the line of the one that does not
     def valid(cfg: dict, path: tuple) -> None:
         try:
@@ -261,17 +266,35 @@ def parse_spec_text(text: str, source: str, base: Path | None = None) -> SweepSp
         r.mapping(cl, ("closed_loop",), CLOSED_KEYS)
         for i, w in enumerate(r.strings(cl.get("worlds", []), ("closed_loop", "worlds"))):
             label, fam, wtext, wpath = _world_source(r, w, ("closed_loop", "worlds", i))
-            sources.append(dict(kind="closed_loop", source=label, family=fam, world_text=wtext, world_path=wpath,
-                                content_hash=keys.file_content_hash(wtext.encode("utf-8"))))
+            sources.append(
+                dict(
+                    kind="closed_loop",
+                    source=label,
+                    family=fam,
+                    world_text=wtext,
+                    world_path=wpath,
+                    content_hash=keys.file_content_hash(wtext.encode("utf-8")),
+                )
+            )
         fams = cl.get("families", {}) or {}
         if not isinstance(fams, dict):
             r.fail(("closed_loop", "families"), f"expected a mapping template -> world seeds, got {fams!r}")
         for t, ws in fams.items():
             if t not in TEMPLATES:
-                r.fail(("closed_loop", "families", t), f"unknown world family {t!r}{_suggest(t, TEMPLATES)}; families are {', '.join(TEMPLATES)}")
+                r.fail(
+                    ("closed_loop", "families", t),
+                    f"unknown world family {t!r}{_suggest(t, TEMPLATES)}; families are {', '.join(TEMPLATES)}",
+                )
             for s in r.ints(ws, ("closed_loop", "families", t)):
-                sources.append(dict(kind="closed_loop", source=f"generated-{t}-{s}", family=t, world_seed=s,
-                                    content_hash=keys.generated_content_hash(t, s)))
+                sources.append(
+                    dict(
+                        kind="closed_loop",
+                        source=f"generated-{t}-{s}",
+                        family=t,
+                        world_seed=s,
+                        content_hash=keys.generated_content_hash(t, s),
+                    )
+                )
     rp = d.get("replay")
     replay_params: dict[str, Any] = {}
     if rp is not None:
@@ -287,24 +310,40 @@ def parse_spec_text(text: str, source: str, base: Path | None = None) -> SweepSp
         instr = None
         if rp.get("instructions") is not None:
             instr = []
-            for i, s in enumerate(r.strings(rp["instructions"], ("replay", "instructions"))):
+            for i, line in enumerate(r.strings(rp["instructions"], ("replay", "instructions"))):
                 try:
-                    instr.append(list(parse_instruction(s)))
+                    instr.append(list(parse_instruction(line)))
                 except ConfigError as e:
                     r.fail(("replay", "instructions", i), str(e))
         bounds = rp.get("bounds")
-        if bounds is not None and (not isinstance(bounds, list) or len(bounds) != 4
-                                   or not all(isinstance(b, (int, float)) and not isinstance(b, bool) for b in bounds)
-                                   or not (bounds[0] < bounds[2] and bounds[1] < bounds[3])):
+        if bounds is not None and (
+            not isinstance(bounds, list)
+            or len(bounds) != 4
+            or not all(isinstance(b, (int, float)) and not isinstance(b, bool) for b in bounds)
+            or not (bounds[0] < bounds[2] and bounds[1] < bounds[3])
+        ):
             r.fail(("replay", "bounds"), f"expected [xmin, ymin, xmax, ymax] with min < max, got {bounds!r}")
-        replay_params = {"perception_hz": float(hz), "limit": limit, "instructions": instr,
-                         "bounds": [float(b) for b in bounds] if bounds else None}
+        replay_params = {
+            "perception_hz": float(hz),
+            "limit": limit,
+            "instructions": instr,
+            "bounds": [float(b) for b in bounds] if bounds else None,
+        }
         for i, ds in enumerate(r.strings(rp.get("datasets", []), ("replay", "datasets"))):
             p = r.path_of(ds)
-            sources.append(dict(kind="replay", source=str(p), family="dataset", dataset=str(p),
-                                content_hash=keys.dataset_content_hash(p)))
+            sources.append(
+                dict(
+                    kind="replay",
+                    source=str(p),
+                    family="dataset",
+                    dataset=str(p),
+                    content_hash=keys.dataset_content_hash(p),
+                )
+            )
     if not sources:
-        raise SpecError(f"{source}: the spec names no episodes: give closed_loop.worlds, closed_loop.families or replay.datasets")
+        raise SpecError(
+            f"{source}: the spec names no episodes: give closed_loop.worlds, closed_loop.families or replay.datasets"
+        )
 
     models = keys.models_version()
     episodes: list[Episode] = []
@@ -319,7 +358,9 @@ def parse_spec_text(text: str, source: str, base: Path | None = None) -> SweepSp
                     if key in seen:
                         continue  # the same world listed twice is one episode
                     seen.add(key)
-                    episodes.append(Episode(key=key, mode=m, seed=s, config=cfg, varied=dict(combo), replay=dict(rparams), **src))
+                    episodes.append(
+                        Episode(key=key, mode=m, seed=s, config=cfg, varied=dict(combo), replay=dict(rparams), **src)
+                    )
     return SweepSpec(name, str(d.get("description", "")), source, text, tuple(episodes), models)
 
 
@@ -330,7 +371,9 @@ def bundled_specs() -> list[str]:
 def spec_path(name_or_path: str | Path) -> Path:
     p = bundled_or_path(name_or_path, BUNDLED_DIR)
     if not p.is_file():
-        raise SpecError(f"no sweep spec {str(name_or_path)!r}: not a file, and the bundled specs are {', '.join(bundled_specs())}")
+        raise SpecError(
+            f"no sweep spec {str(name_or_path)!r}: not a file, and the bundled specs are {', '.join(bundled_specs())}"
+        )
     return p
 
 
