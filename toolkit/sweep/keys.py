@@ -84,13 +84,19 @@ def dataset_content_hash(path: Path) -> str:
     return h.hexdigest()[:KEY_CHARS]
 
 
-def episode_key(kind: str, content: str, config_set: dict[str, Any], replay: dict[str, Any], models: str) -> str:
+@lru_cache(maxsize=1)
+def _defaults() -> dict[str, Any]:
+    """This version's RunConfig defaults (read only: hashed, never changed)."""
     from ..config import RunConfig
 
+    return RunConfig().to_dict()
+
+
+def episode_key(kind: str, content: str, config_set: dict[str, Any], replay: dict[str, Any], models: str) -> str:
     doc = {
         "kind": kind,
         "content": content,
-        "defaults": RunConfig().to_dict(),
+        "defaults": _defaults(),
         "config": config_set,
         "replay": replay,
         "models": models,

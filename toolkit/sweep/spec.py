@@ -252,8 +252,9 @@ def parse_spec_text(text: str, source: str, base: Path | None = None) -> SweepSp
         except ConfigError as e:
             r.fail(path, str(e))
 
-    for k in base_cfg:
-        valid(base_cfg, ("config", k))
+    for k, v in base_cfg.items():
+        valid({k: v}, ("config", k))
+    valid(base_cfg, ("config",))
     for k, vals in axes:
         for i, v in enumerate(vals):
             valid({**base_cfg, k: v}, ("vary", k, i))
