@@ -165,6 +165,7 @@ def soak_sampler(seconds: float):
         out = []
         p = psutil.Process(proc.pid)
         t0 = time.monotonic()
+        time.sleep(5.0)  # the interpreter and its imports first
         while proc.poll() is None and time.monotonic() - t0 < seconds + 60:
             try:
                 out.append({"t_s": round(time.monotonic() - t0, 1), "rss_mb": round(p.memory_info().rss / 1e6, 1)})

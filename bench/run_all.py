@@ -20,6 +20,7 @@ BENCHES = (
     "bench.pipeline_crossover",  # re-prices bench/results/pipeline_paired.json (bench.pipeline_paired: hours, run apart)
     "bench.annotate_server",
     "bench.sweep_throughput",
+    "bench.live_latency",  # a 60 s soak by default; --soak 600 for the 10-minute one
 )
 
 

@@ -299,13 +299,17 @@ class PipelineNode:
         self._last_res = res
         dec = decide(pipe, ex, task, res, frame)
         self._last_motion = dec.status
-        self.publish_status()
-        top = pipe.top_world()
-        self._publish(TOPIC_MAP, marker_array(self.codec, top, res.stamp_ns, res.behavior.target if res.behavior else None), MARKER_ARRAY)
-        if self.logger is not None:
-            self.logger.log_step(self._rel_s(frame.stamp_ns), frame, res, hypotheses=res.hypotheses, plan=dec.path,
-                                 robot_pose=res.robot_pose or frame.base_pose)
-        self._play(dec.commands, frame.stamp_ns)
+
+        def report() -> None:  # once the first command is out: status, map and viewer cost no latency
+            self.publish_status()
+            top = pipe.top_world()
+            target = res.behavior.target if res.behavior else None
+            self._publish(TOPIC_MAP, marker_array(self.codec, top, res.stamp_ns, target), MARKER_ARRAY)
+            if self.logger is not None:
+                self.logger.log_step(self._rel_s(frame.stamp_ns), frame, res, hypotheses=res.hypotheses, plan=dec.path,
+                                     robot_pose=res.robot_pose or frame.base_pose)
+
+        self._play(dec.commands, frame.stamp_ns, report)
         if dec.arm:
             return self._arm(res)
         if task.record.cycles >= self.config.max_cycles:
@@ -313,17 +317,23 @@ class PipelineNode:
             return "failed"
         return "moving"
 
-    def _play(self, cmds, cause_ns: int) -> bool:
-        """Send each (v, w, dt) for dt of robot time; False when a hold (stale, e-stop) cut it short."""
+    def _play(self, cmds, cause_ns: int, started: Callable[[], None]) -> bool:
+        """Send each (v, w, dt) for dt of robot time, calling ``started`` once the first is out; False
+        when a hold (stale, e-stop) cut it short."""
         first = True
         if not cmds:
             self.gate.set(0.0, 0.0, cause_ns)
+            started()
             return True
         for c in cmds:
             start = self.latest.now_ns()
             if start is None:
+                started()
                 return False
             self.gate.set(c.v_mps, c.w_radps, cause_ns if first else None)
+            if first:
+                started()
+                start = self.latest.now_ns() or start  # the time spent reporting is not taken from the motion
             first = False
             end = start + int(c.dt_s * 1e9)
             while True:

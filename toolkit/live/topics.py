@@ -53,6 +53,9 @@ TOPICS = (
     Topic(TOPIC_ESTOP, BOOL, 1.0, "any"),
 )
 BY_NAME = {t.name: t for t in TOPICS}
+# Bulk sensor data may be dropped when the link is congested (the newest image wins anyway); the
+# clock, poses, commands and the rest are small and must arrive: sent blocking, at a higher priority.
+BULK = frozenset({TOPIC_RGB, TOPIC_DEPTH, TOPIC_SCAN})
 
 
 def key_of(topic: str, namespace: str = "/") -> str:

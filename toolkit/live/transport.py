@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import Callable, Protocol
 
 from ..errors import ConfigError
-from .topics import key_of
+from .topics import BULK, key_of
 
 _LOCATOR = re.compile(r"^(tcp|udp)/(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.\-]+):(\d{1,5})$")
 
@@ -78,6 +78,7 @@ class ZenohTransport:
                  router: bool = False, wait_s: float = 60.0) -> None:
         import zenoh
 
+        self._z = zenoh
         cfg = zenoh.Config()
         # the robot side is a router (as zenoh-bridge-ros2dds runs by default): every peer that connects
         # to it (the pipeline, a viewer, a test) reaches every other one through it
@@ -108,7 +109,14 @@ class ZenohTransport:
         with self._lock:
             pub = self._pubs.get(topic)
             if pub is None:
-                pub = self._pubs[topic] = self.session.declare_publisher(self._key(topic))
+                z = self._z
+                if topic in BULK:
+                    pub = self.session.declare_publisher(self._key(topic), congestion_control=z.CongestionControl.DROP,
+                                                         priority=z.Priority.DATA)
+                else:
+                    pub = self.session.declare_publisher(self._key(topic), congestion_control=z.CongestionControl.BLOCK,
+                                                         priority=z.Priority.INTERACTIVE_HIGH)
+                self._pubs[topic] = pub
         pub.put(data)
 
     def subscribe(self, topic: str, callback: Callable[[str, bytes], None]) -> None:
