@@ -73,6 +73,10 @@ class FrameObservations:
 class MetricLayer:
     """iSAM2 over robot poses X(i) and landmarks L(j), with per-landmark semantics in numpy arrays."""
 
+    # per-version caches their users set (absent on a new layer and on a copy)
+    _world_cache: tuple  # semantic_map: the seen objects and relations
+    _sat_cache: tuple  # hypotheses: which annotations the seen objects satisfy
+
     def __init__(self, cfg: MapConfig) -> None:
         self.cfg = cfg
         self.isam = gtsam.ISAM2()

@@ -39,6 +39,10 @@ def logsumexp(a: np.ndarray) -> float:
     return m + math.log(float(np.sum(np.exp(a - m))))
 
 
+def _xyz(v) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
 def sample_index(rng: np.random.Generator, probs: np.ndarray) -> int:
     """One draw from a discrete distribution (rng.choice is ~20x slower for small arrays)."""
     return index_of_uniform(rng.random(), probs)
@@ -223,7 +227,7 @@ class SemanticMap:
             seen, seen_rels = self._seen_world(p.layer)
             objs = list(seen)
             for q in p.predicted:
-                objs.append(WorldObject(q.id, q.class_name, tuple(float(v) for v in q.mean), q.size, 0.0, True, 1.0))
+                objs.append(WorldObject(q.id, q.class_name, _xyz(q.mean), q.size, 0.0, True, 1.0))
             rels = list(seen_rels)
             for q in p.predicted:
                 if q.parent is not None:
@@ -244,8 +248,8 @@ class SemanticMap:
         objs = []
         for j in np.nonzero(lay.kept())[0]:  # uncertain landmarks are hypotheses: worth a closer look
             a = lay.alpha[j]
-            objs.append(WorldObject(f"obj{j}", CLASS_NAMES[classes[j]], tuple(float(v) for v in lay.mean[j]),
-                                    tuple(float(v) for v in lay.sizes()[j]), 0.0, not bool(real[j]),
+            objs.append(WorldObject(f"obj{j}", CLASS_NAMES[classes[j]], _xyz(lay.mean[j]),
+                                    _xyz(lay.sizes()[j]), 0.0, not bool(real[j]),
                                     float(a[classes[j]] / a.sum()), float(1.0 / (1.0 + math.exp(-lay.exist[j]))),
                                     int(lay.n_obs[j])))
         rels = tuple(WorldRelation(f"obj{a}", r, f"obj{b}") for a, r, b in hyp.seen_relations(lay))
@@ -369,7 +373,7 @@ class SemanticMap:
             hl = np.zeros((fo.k, 0))
         used_l = np.zeros(loglik.shape[1], dtype=bool)
         used_h = np.zeros(np_, dtype=bool)
-        entries = []
+        entries: list[tuple] = []  # (k, Assoc, ...) per associated observation
         confirmed: dict[int, str] = {}  # entry position -> predicted id
         log_new = math.log(cfg.new_object_rate * cfg.new_object_density)
         log_w = 0.0
@@ -461,7 +465,9 @@ class SemanticMap:
         """Hypotheses of mapped classes that should have been seen and were not: one visibility call
         for every particle's hypotheses together."""
         mapped = set(mapped_idx.tolist())
-        owners, preds, pts = [], [], []
+        owners: list[int] = []
+        preds: list = []
+        parts: list[np.ndarray] = []
         corr_of: dict[int, np.ndarray] = {}
         for i, p in enumerate(self.particles):
             used = infos[i].get("used_h", ())
@@ -472,12 +478,12 @@ class SemanticMap:
             if lid not in corr_of:
                 pose = p.layer.past_pose(fo.stamp_ns, fo.odom) if fo.past else p.layer.pose_at(fo.odom)
                 corr_of[lid] = np.zeros(3) if pose is None else inverse(compose(pose, inverse(fo.believed)))
-            pts.append(apply_points(corr_of[lid], np.array([q.mean for q in mine])))
+            parts.append(apply_points(corr_of[lid], np.array([q.mean for q in mine])))
             preds += mine
             owners += [i] * len(mine)
         if not preds:
             return
-        pts = np.concatenate(pts)
+        pts = np.concatenate(parts)
         half = np.array([max(min(q.size[:2]), 0.05) / 2 for q in preds])
         spreads = np.array([q.spread if q.spread is not None else (0.0, 0.0) for q in preds], dtype=float)
         grid = slot_points(pts, spreads)  # a hypothesis inside a box may be anywhere on its floor
