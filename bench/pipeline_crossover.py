@@ -67,7 +67,7 @@ def main(argv=None) -> int:
               "source": args.src, "profile": base.to_dict(), "pairs": len(pairs), "sweep": {}, "verify": []}
     by_env: dict[str, list] = {}
     for (fam, w, s), pair in pairs.items():
-        by_env.setdefault(ENVIRONMENT[fam], []).append(pair)
+        by_env.setdefault(f"all {ENVIRONMENT[fam]}", []).append(pair)
         by_env.setdefault(fam, []).append(pair)
     print(f"{len(pairs)} AP/EP pairs re-priced; first-task AP/EP median [95% CI] at each tiny-detector latency")
     for group, ps in sorted(by_env.items()):
@@ -102,6 +102,9 @@ def main(argv=None) -> int:
                                              "repriced_s": want, "rerun_s": got, "equal": same})
                     print(f"  verify {fam} world {w} {mode.upper()} task {k + 1}: re-priced {want} s, re-run {got} s: "
                           f"{'equal' if same else 'DIFFERENT'}")
+    old = RESULTS / "pipeline_crossover.json"
+    if args.verify is None and old.is_file():  # keep the last verification (re-runs are the expensive part)
+        report["verify"] = json.loads(old.read_text()).get("verify", [])
     write_json_atomic(RESULTS / "pipeline_crossover.json", report)
     _plot(report, lats)
     print(f"wrote {RESULTS / 'pipeline_crossover.json'} and {PNG}")
@@ -120,9 +123,9 @@ def _plot(report: dict, lats: list[float]) -> None:
         if not pts:
             continue
         x, m, lo, hi = zip(*pts)
-        style = "-" if group in ("indoor", "outdoor") and len(report["sweep"]) > 2 else "--"
+        style = "-" if group.startswith("all ") else "--"
         ax.plot(x, m, style, marker="o", ms=3, label=f"{group} (n={rows[0]['n']})")
-        if group in ("indoor", "outdoor"):
+        if group.startswith("all "):
             ax.fill_between(x, lo, hi, alpha=0.15)
     ax.axhline(1.0, color="k", lw=0.8)
     ax.axvline(0.1385, color="grey", lw=0.8, ls=":")

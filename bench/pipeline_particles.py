@@ -1,7 +1,7 @@
 """The paper's scalability claim, measured: at a fixed per-cycle budget, how many particles AP and EP afford.
 
     .venv/bin/python -m bench.pipeline_particles [--world indoor-controlled] [--particles 5,10,20,40]
-        [--cycles 20] [--budget 0.25]
+        [--cycles 20] [--budget SECONDS] [--reuse]
 
 For each particle count, AP and EP run the first ``--cycles`` cycles of the ball task side by side
 (measured clock). Per cycle the detectors cost what the mode runs (independent of the particles); the
@@ -15,6 +15,7 @@ per world (0.020 s AP, 0.035 s EP: a lower bound, mapping per particle is not re
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from pathlib import Path
 
@@ -36,12 +37,14 @@ def main(argv=None) -> int:
     ap.add_argument("--world", default="indoor-controlled")
     ap.add_argument("--particles", default="5,10,20,40")
     ap.add_argument("--cycles", type=int, default=20)
-    ap.add_argument("--budget", type=float, default=0.25, help="seconds per cycle on this machine")
+    ap.add_argument("--budget", type=float, default=None,
+                    help="seconds per cycle on this machine (default: AP's own cycle at 10 particles, measured in the run)")
+    ap.add_argument("--reuse", action="store_true", help="fit the rows of the last run again (no new runs)")
     args = ap.parse_args(argv)
     world = load_world(args.world)
     counts = [int(x) for x in args.particles.split(",")]
-    rows = []
-    for n in counts:
+    rows = json.loads((RESULTS / "pipeline_particles.json").read_text())["rows"] if args.reuse else []
+    for n in ([] if args.reuse else counts):
         for mode in ("ap", "ep"):
             t0 = time.perf_counter()
             cfg = RunConfig(mode=mode, particles=n, seed=0, max_cycles=args.cycles)
@@ -56,6 +59,9 @@ def main(argv=None) -> int:
             r = rows[-1]
             print(f"{mode.upper()} {n:3d} particles: cycle {r['cycle_s'] * 1e3:.1f} ms (detect {r['detect_s'] * 1e3:.1f}, "
                   f"map+behavior+policy {grow * 1e3:.1f}) over {r['cycles']} cycles", flush=True)
+    if args.budget is None:  # relative to AP at the paper's 10 particles: robust to this machine's load
+        ap10 = [r["cycle_s"] for r in rows if r["mode"] == "ap" and r["particles"] == 10]
+        args.budget = ap10[0] if ap10 else 0.25
     fits, afford = {}, {}
     for mode in ("ap", "ep"):
         pts = [(r["particles"], r["cycle_s"]) for r in rows if r["mode"] == mode]
