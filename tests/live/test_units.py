@@ -131,3 +131,18 @@ def test_world_payload_round_trips():
     w = load_world("indoor-controlled")
     got = world_from_json(json.dumps(world_payload(w)))
     assert got.bounds == w.bounds and len(got.objects) == len(w.objects)
+
+
+@pytest.mark.parametrize("sub", ["robot", "run", "demo", "check"])
+def test_every_live_option_is_documented(sub):
+    from pathlib import Path
+
+    from toolkit.cli import build_parser
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "live.md").read_text()
+    p = build_parser()
+    for name in ("live", sub):
+        action = next(a for a in p._actions if a.__class__.__name__ == "_SubParsersAction")
+        p = action.choices[name]
+    missing = [o for a in p._actions for o in a.option_strings if o.startswith("--") and o != "--help" and o not in text]
+    assert not missing, f"aptk live {sub}: options {missing} appear nowhere in docs/live.md"

@@ -47,7 +47,9 @@ def read_run(path: Path) -> tuple[dict, list[dict], list]:
     from mcap.reader import make_reader
 
     codec = Codec()
-    info, steps, last_map = None, [], []
+    info: dict | None = None
+    steps: list[dict] = []
+    last_map: list = []
     with path.open("rb") as f:
         for _schema, channel, message in make_reader(f).iter_messages(topics=[TOPIC_STATUS, TOPIC_MAP]):
             if channel.topic == TOPIC_STATUS:
@@ -107,6 +109,8 @@ def check(recording: Path, *, quiet: bool = True) -> CheckReport:
                 stamp, text = pending.pop(0)
                 pipe.instruct(text, stamp)
                 task = TaskState(text, TaskRecord(text), stamp)
+            if task is None:
+                raise CheckError(f"{recording}: the live run stepped on frame {frame.stamp_ns} before any instruction")
             res = pipe.step(frame)
             dec = decide(pipe, ex, task, res, frame)
             seen += 1

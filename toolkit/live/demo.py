@@ -14,6 +14,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Sequence
 
 from ..config import RunConfig
 from ..errors import ConfigError
@@ -25,7 +26,7 @@ from .transport import ZenohTransport, free_port
 from ..resources import package_dir
 
 
-def start_robot(world: str, port: int, *, rate: float, camera_hz: float, seed: int = 0, extra: list[str] = (),
+def start_robot(world: str, port: int, *, rate: float, camera_hz: float, seed: int = 0, extra: Sequence[str] = (),
                 log=None) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "toolkit", "live", "robot", "--world", world, "--listen", f"tcp/127.0.0.1:{port}",
            "--rate", str(rate), "--camera-hz", str(camera_hz), "--seed", str(seed), *extra]

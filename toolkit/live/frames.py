@@ -71,8 +71,8 @@ class Latest:
         self.odom: deque = deque(maxlen=250)
         self.scans: deque = deque(maxlen=8)
         self.depths: deque = deque(maxlen=6)
-        self.info = None
-        self.rgb: tuple[int, object] | None = None
+        self.info: dict | None = None
+        self.rgb: tuple[int, dict] | None = None  # (stamp, the checked image: ingest.convert.image_job)
         self.rgb_taken = True
         self.rgb_seq = 0
         self.camera_ns: int | None = None  # newest image stamp
@@ -276,12 +276,10 @@ class Latest:
                      index=seq, odom_pose=odom)
 
     def _tf_buffer(self) -> TfBuffer:
-        child, parent, stamps, poses, static = [], [], [], [], []
-        for c, (p, pose) in self.tf_static.items():
-            child.append(c), parent.append(p), stamps.append(0), poses.append(pose), static.append(True)
-        for c, (p, buf) in self.tf.items():
-            for st, pose in buf:
-                child.append(c), parent.append(p), stamps.append(st), poses.append(pose), static.append(False)
+        rows: list[tuple[str, str, int, list[float], bool]] = [(c, p, 0, pose, True) for c, (p, pose) in self.tf_static.items()]
+        rows += [(c, p, st, pose, False) for c, (p, buf) in self.tf.items() for st, pose in buf]
+        child, parent = [r[0] for r in rows], [r[1] for r in rows]
+        stamps, poses, static = [r[2] for r in rows], [r[3] for r in rows], [r[4] for r in rows]
         return TfBuffer(child, parent, np.asarray(stamps, np.int64), np.asarray(poses, np.float64).reshape(-1, 7),
                         np.asarray(static, bool))
 

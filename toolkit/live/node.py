@@ -25,12 +25,13 @@ import time
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
 from ..config import RunConfig
 from ..errors import AptkError
+from ..messages import StepResult
 from ..planning.controller import Controller
 from ..planning.executive import Executive
 from ..replay.closed_loop import CONFIRM_TRIES, LOOK_RAD, MAX_LOOKS, _confirmed, _turned_by
@@ -44,6 +45,9 @@ from .recorder import Recorder
 from .safety import CommandGate, Limits
 from .topics import BY_NAME, MARKER_ARRAY, SERVICE_ARM, TOPIC_MAP, TOPIC_STATUS
 from .transport import Transport
+
+if TYPE_CHECKING:
+    from ..pipeline.core import Pipeline
 
 STATUS_PERIOD_S = 0.5  # wall seconds between status messages while nothing else happens
 
@@ -102,7 +106,8 @@ def decide(pipe, ex: Executive, task: TaskState, res, frame) -> Decision:
     robot = res.robot_pose or frame.base_pose
     motion = ex.act(robot, res.behavior, top.objects if top else ())
     cmds = list(motion.commands)
-    status, arm = motion.status, False
+    status: str = motion.status
+    arm = False
     if motion.status == "arrived" and res.behavior is not None and not _confirmed(res, frame, robot, pipe.best):
         task.unconfirmed += 1
         if task.unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
@@ -133,13 +138,13 @@ class PipelineNode:
         self.bounds, self.sensing_range = bounds, sensing_range
         self.factory = pipeline_factory or make_pipeline
         self.logger = logger
-        self.pipe = None
+        self.pipe: Pipeline | None = None
         self.metrics = RunMetrics(config.mode)
         self.state = "starting"
         self.events: deque = deque(maxlen=50)
         self._status_wall = 0.0
         self._last_motion = ""
-        self._last_res = None
+        self._last_res: StepResult | None = None
         self._t0_ns: int | None = None
         self.task: TaskState | None = None
         self.grasped: list[str | None] = []  # the object the robot's arm reported, one per ended task
@@ -212,9 +217,9 @@ class PipelineNode:
             if stop.is_set():
                 raise KeyboardInterrupt
             self.sensing_range = self.sensing_range or 4.5
-            self.pipe = self.factory(self.config, self.bounds, self.sensing_range)
+            pipe = self.pipe = self.factory(self.config, self.bounds, self.sensing_range)
             self.publish_status({"run": self.run_info()})  # what ``check`` needs to build the same pipeline
-            ex = Executive(self.pipe.grid, Controller(max_step_m=self.config.speed_limit_m_per_cycle), bumps=self.pipe.bumps)
+            ex = Executive(pipe.grid, Controller(max_step_m=self.config.speed_limit_m_per_cycle), bumps=pipe.bumps)
             after_ns = -1
             done = 0
             while not stop.is_set():
@@ -246,11 +251,10 @@ class PipelineNode:
                     continue
                 if self._t0_ns is None:
                     self._t0_ns = frame.stamp_ns
-                if self.task is None:
-                    self._start_task(pending.popleft(), frame.stamp_ns)
+                task = self.task if self.task is not None else self._start_task(pipe, pending.popleft(), frame.stamp_ns)
                 self.state = "running"
                 after_ns = frame.stamp_ns
-                outcome = self._cycle(frame, ex)
+                outcome = self._cycle(pipe, ex, task, frame)
                 if outcome in ("done", "failed"):
                     done += 1
                     self.task = None
@@ -278,8 +282,8 @@ class PipelineNode:
     def _rel_s(self, ns: int) -> float:
         return (ns - (self._t0_ns or ns)) / 1e9
 
-    def _start_task(self, text: str, stamp_ns: int) -> None:
-        ires = self.pipe.instruct(text, stamp_ns)
+    def _start_task(self, pipe: Pipeline, text: str, stamp_ns: int) -> TaskState:
+        ires = pipe.instruct(text, stamp_ns)
         if self.recorder is not None:  # logged at the stamp of the frame it precedes, so a replay applies it there
             self.recorder.write(TOPIC_INSTRUCTION, STRING, self.codec.msgs.string(text), stamp_ns)
         rec = TaskRecord(text, start_s=self._rel_s(stamp_ns))
@@ -289,10 +293,10 @@ class PipelineNode:
         self.events.append(f"instruction {text!r}: detectors {list(ires.detectors)}")
         if self.logger is not None:
             self.logger.log_text(self._rel_s(stamp_ns), f"instruction: {text!r} -> detectors {list(ires.detectors)}")
+        return self.task
 
-    def _cycle(self, frame, ex: Executive) -> str:
+    def _cycle(self, pipe: Pipeline, ex: Executive, task: TaskState, frame) -> str:
         """One perception cycle and its motion; returns "moving", "done" or "failed"."""
-        pipe, task = self.pipe, self.task
         res = pipe.step(frame)
         self.metrics.on_step(res)
         task.record.cycles += 1
@@ -311,9 +315,9 @@ class PipelineNode:
 
         self._play(dec.commands, frame.stamp_ns, report)
         if dec.arm:
-            return self._arm(res)
+            return self._arm(res, task)
         if task.record.cycles >= self.config.max_cycles:
-            self._finish(False, "no target reached in max_cycles")
+            self._finish(task, False, "no target reached in max_cycles")
             return "failed"
         return "moving"
 
@@ -349,10 +353,10 @@ class PipelineNode:
         self.gate.set(0.0, 0.0)
         return True
 
-    def _arm(self, res) -> str:
+    def _arm(self, res, task: TaskState) -> str:
         b = res.behavior
         if b.type == "navigate":
-            self._finish(True, "arrived", chosen=b.target)
+            self._finish(task, True, "arrived", chosen=b.target)
             return "done"
         self.state = "arm"
         self.publish_status()
@@ -368,17 +372,18 @@ class PipelineNode:
         except (Undecodable, ValueError):
             self.latest.bad("bad_arm_reply")
             return "moving"
-        self.task.record.arm_s = float(ans.get("duration_s", 0.0))
-        self._finish(bool(ans.get("success")), ans.get("reason", "grasped"), chosen=b.target, grasped=ans.get("object"))
+        task.record.arm_s = float(ans.get("duration_s", 0.0))
+        self._finish(task, bool(ans.get("success")), ans.get("reason", "grasped"), chosen=b.target, grasped=ans.get("object"))
         return "done" if ans.get("success") else "failed"
 
-    def _finish(self, ok: bool, why: str, chosen: str = "", grasped: str | None = None) -> None:
-        rec, now = self.task.record, self.latest.now_ns() or self.task.start_ns
-        rec.success, rec.time_s, rec.chosen_target = bool(ok), (now - self.task.start_ns) / 1e9, chosen
+    def _finish(self, task: TaskState, ok: bool, why: str, chosen: str = "", grasped: str | None = None) -> None:
+        rec, now = task.record, self.latest.now_ns() or task.start_ns
+        time_s = (now - task.start_ns) / 1e9
+        rec.success, rec.time_s, rec.chosen_target = bool(ok), time_s, chosen
         self.grasped.append(grasped)
-        self.events.append(f"task {'done' if ok else 'FAILED'}: {self.task.text!r} in {rec.time_s:.1f} s ({why})")
+        self.events.append(f"task {'done' if ok else 'FAILED'}: {task.text!r} in {time_s:.1f} s ({why})")
         self.state = "done" if ok else "failed"
-        self.publish_status({"task_result": {"text": self.task.text, "success": bool(ok), "time_s": round(rec.time_s, 3),
+        self.publish_status({"task_result": {"text": task.text, "success": bool(ok), "time_s": round(time_s, 3),
                                              "grasped": grasped, "why": why}})
 
     def run_info(self) -> dict:
@@ -397,7 +402,7 @@ class PipelineNode:
                   "latency_p50_s": float(np.percentile(lat, 50)) if len(lat) else None,
                   "latency_p99_s": float(np.percentile(lat, 99)) if len(lat) else None,
                   "recorded_messages": self.recorder.messages if self.recorder else 0}
-        extra = {"grasped": list(self.grasped), "events": list(self.events)}
+        extra: dict[str, Any] = {"grasped": list(self.grasped), "events": list(self.events)}
         if self.pipe is None:  # stopped before the pipeline was built
             return {"mode": self.config.mode, "source": {"kind": "live", "world": world, "dataset": None},
                     "config": self.config.to_dict(), "table1": self.metrics.table1(), "tasks": [], "stages": {},

@@ -16,6 +16,8 @@ def marker_array(codec: Codec, world: WorldHypothesis | None, stamp_ns: int, tar
     """One CUBE and one TEXT marker per object of the top world (a DELETEALL first, so gone objects go)."""
     T, M = codec.T, codec.msgs
     Marker = T["visualization_msgs/msg/Marker"]
+    # the Marker constants of visualization_msgs/msg/Marker (the typestore's class carries them untyped)
+    ARROW, CUBE, TEXT, ADD, DELETEALL = 0, 1, 9, 0, 3
     P, Q, V, C = (T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Quaternion"], T["geometry_msgs/msg/Vector3"],
                   T["std_msgs/msg/ColorRGBA"])
     Pose = T["geometry_msgs/msg/Pose"]
@@ -32,17 +34,17 @@ def marker_array(codec: Codec, world: WorldHypothesis | None, stamp_ns: int, tar
                       mesh_file=T["visualization_msgs/msg/MeshFile"](filename="", data=_empty()),
                       mesh_use_embedded_materials=False)
 
-    out = [marker(0, Marker.ARROW, Marker.DELETEALL, "aptk")]
+    out = [marker(0, ARROW, DELETEALL, "aptk")]
     for i, o in enumerate(world.objects if world is not None else ()):
         qx, qy, qz, qw = quat_from_yaw(o.yaw)
         pose = Pose(position=P(x=float(o.position[0]), y=float(o.position[1]), z=float(o.position[2])),
                     orientation=Q(x=qx, y=qy, z=qz, w=qw))
         rgba = TARGET_RGBA if o.id == target_id else (PREDICTED_RGBA if o.is_predicted else SEEN_RGBA)
-        out.append(marker(2 * i + 1, Marker.CUBE, Marker.ADD, "objects", pose, o.size, rgba))
+        out.append(marker(2 * i + 1, CUBE, ADD, "objects", pose, o.size, rgba))
         label = f"{o.class_name}{'?' if o.is_predicted else ''} {o.existence:.2f}"
         tpose = Pose(position=P(x=float(o.position[0]), y=float(o.position[1]), z=float(o.position[2] + o.size[2] / 2 + 0.15)),
                      orientation=Q(x=0.0, y=0.0, z=0.0, w=1.0))
-        out.append(marker(2 * i + 2, Marker.TEXT_VIEW_FACING, Marker.ADD, "labels", tpose, (0.0, 0.0, 0.15), (1, 1, 1, 1), label))
+        out.append(marker(2 * i + 2, TEXT, ADD, "labels", tpose, (0.0, 0.0, 0.15), (1, 1, 1, 1), label))
     return T["visualization_msgs/msg/MarkerArray"](markers=out)
 
 

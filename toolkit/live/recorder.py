@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import threading
 from pathlib import Path
+from typing import Any
 
 from ..atomic import check_output_path
 from ..sim.sinks import open_sink
@@ -33,8 +34,8 @@ def log_time(msg, fallback_ns: int) -> int:
 class Recorder:
     def __init__(self, path: str | Path, *, force: bool = False) -> None:
         self.path = check_output_path(path, what="--record", force=force)
-        self.sink = open_sink("mcap", self.path, "lz4")  # raw images: lz4 chunks cost little CPU
-        self.handles: dict[str, object] = {}
+        self.sink: Any = open_sink("mcap", self.path, "lz4")  # raw images: lz4 chunks cost little CPU
+        self.handles: dict[str, Any] = {}
         self.lock = threading.Lock()
         self.closed = False
         self.messages = 0

@@ -28,6 +28,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -41,7 +42,7 @@ from ..sim.simulator import Simulator
 from ..sim.world import WorldSpec
 from .codec import Codec, Undecodable
 from .topics import BOOL, CLOCK, SERVICE_ARM, TOPIC_CLOCK, TOPIC_CMD_VEL, TOPIC_ESTOP, TWIST
-from .transport import Transport
+from .transport import Request, Transport
 
 
 @dataclass
@@ -58,7 +59,7 @@ class RobotNode:
     def __init__(self, world: WorldSpec, transport: Transport, *, rate: float = 1.0, seed: int = 0,
                  camera_hz: float = 15.0, odom_hz: float = 50.0, lidar_hz: float = 40.0, deadman_s: float = 0.5,
                  width: int = 320, height: int = 240, state_path: str | Path | None = None,
-                 faults: list[tuple[str, float, float]] = (), start_ns: int = DEFAULT_START_NS) -> None:
+                 faults: Sequence[tuple[str, float, float]] = (), start_ns: int = DEFAULT_START_NS) -> None:
         self.world, self.t, self.rate = world, transport, float(rate)
         self.codec = Codec()
         self.sim = Simulator(world, seed=seed, width=width, height=height, start_ns=start_ns)
@@ -75,7 +76,7 @@ class RobotNode:
         self._cmd_ns: int | None = None  # robot clock when the newest /cmd_vel arrived
         self._estop = False
         self._arm_until_ns: int | None = None
-        self._arm_reply = None
+        self._arm_reply: tuple[Request, dict] | None = None
         if self.state_path is not None and self.state_path.is_file():
             self._resume(json.loads(self.state_path.read_text(encoding="utf-8")))
         self.t.subscribe(TOPIC_CMD_VEL, self._on_cmd)
@@ -163,10 +164,9 @@ class RobotNode:
                 M = self.codec.msgs
                 self._publish(TOPIC_TF_STATIC, M.tf([(t_ns, p, c, tf) for p, c, tf in cam.static_tf_chain()]), TF)
                 self._publish(TOPIC_WORLD, M.string(self._world_json), STRING)
-            elif kind == "state" and self.state_path is not None:
+            elif kind == "state":
                 self._save()
-        if self.state_path is not None:
-            self._save()
+        self._save()
         return self.stats
 
     def _silent(self, sensor: str, t_ns: int) -> bool:
@@ -202,13 +202,14 @@ class RobotNode:
     def _serve_arm(self, t_ns: int) -> None:
         if self._arm_reply is not None:
             req, answer = self._arm_reply
-            if t_ns >= self._arm_until_ns:
+            if self._arm_until_ns is None or t_ns >= self._arm_until_ns:
                 req.reply(self.codec.encode(self.codec.msgs.string(json.dumps(answer)), STRING))
                 self._arm_reply = None
             return
-        req = self._arm_poll()
-        if req is None:
+        asked = self._arm_poll()
+        if asked is None:
             return
+        req = asked
         self.stats.arm_requests += 1
         try:
             ask = json.loads(self.codec.decode(req.payload, STRING).data)
@@ -242,6 +243,8 @@ class RobotNode:
 
     # -- state --------------------------------------------------------------------------------------
     def _save(self) -> None:
+        if self.state_path is None:
+            return
         s = self.sim
         tp, op = s.true_pose, s.odom_pose
         write_json_atomic(self.state_path, {"world": self.world.name,

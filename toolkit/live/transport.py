@@ -21,7 +21,7 @@ import socket
 import threading
 import time
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Any, Callable, Protocol, Sequence
 
 from ..errors import ConfigError
 from .topics import BULK, key_of
@@ -63,18 +63,18 @@ class Transport(Protocol):
 
 @dataclass
 class _ZenohRequest:
-    query: object
+    query: Any  # zenoh.Query
     payload: bytes
 
     def reply(self, data: bytes) -> None:
-        self.query.reply(self.query.key_expr, data)  # type: ignore[attr-defined]
-        self.query.drop()  # type: ignore[attr-defined]  (the final reply: the querier stops waiting)
+        self.query.reply(self.query.key_expr, data)
+        self.query.drop()  # the final reply: the querier stops waiting
 
 
 class ZenohTransport:
     """A Zenoh session: a router on ``listen`` endpoints (the robot), or a client of ``connect`` ones."""
 
-    def __init__(self, *, listen: list[str] = (), connect: list[str] = (), namespace: str = "/",
+    def __init__(self, *, listen: Sequence[str] = (), connect: Sequence[str] = (), namespace: str = "/",
                  router: bool = False, wait_s: float = 60.0) -> None:
         import zenoh
 
@@ -98,8 +98,8 @@ class ZenohTransport:
                     raise ConfigError(f"cannot open a Zenoh session on {where} (waited {wait_s:.0f} s): {e}") from None
                 time.sleep(0.3)
         self.namespace = namespace
-        self._pubs: dict[str, object] = {}
-        self._keep: list[object] = []
+        self._pubs: dict[str, Any] = {}
+        self._keep: list[Any] = []
         self._lock = threading.Lock()
 
     def _key(self, topic: str) -> str:
