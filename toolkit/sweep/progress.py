@@ -9,8 +9,8 @@ from ..progress import progress_enabled
 
 
 class SweepProgress:
-    def __init__(self, total: int, *, skipped: int = 0, quiet: bool = False, where: str = "") -> None:
-        self.total, self.skipped, self.quiet = total, skipped, quiet
+    def __init__(self, total: int, *, quiet: bool = False) -> None:
+        self.total, self.quiet = total, quiet
         self.done = self.failed = 0
         self.t0 = time.perf_counter()
         self._bar = None
@@ -26,18 +26,17 @@ class SweepProgress:
 
             self._bar = Progress(
                 TextColumn("[bold]sweep"),
-                BarColumn(),
+                BarColumn(bar_width=30),
                 MofNCompleteColumn(),
                 TextColumn("[red]{task.fields[failed]} failed"),
                 TextColumn("elapsed"),
                 TimeElapsedColumn(),
                 TextColumn("left"),
                 TimeRemainingColumn(),
-                TextColumn("{task.fields[last]}"),
                 transient=True,
             )
             self._bar.start()
-            self._task = self._bar.add_task("sweep", total=total, failed=0, last=where)
+            self._task = self._bar.add_task("sweep", total=total, failed=0)
 
     def eta_s(self) -> float | None:
         if not self.done:
@@ -48,7 +47,7 @@ class SweepProgress:
         self.done += 1
         self.failed += error is not None
         if self._bar is not None:
-            self._bar.update(self._task, advance=1, failed=self.failed, last=label)
+            self._bar.update(self._task, advance=1, failed=self.failed)
         elif not self.quiet:
             eta = self.eta_s()
             left = f", about {eta / 60:.1f} min left" if eta is not None and self.done < self.total else ""

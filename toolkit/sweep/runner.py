@@ -102,7 +102,7 @@ def run_sweep(
     todo = [e for e in spec.episodes if e.key not in done]
     summary = SweepSummary(total=len(spec.episodes), skipped=len(spec.episodes) - len(todo), where=executor.where)
     labels = {e.key: e.label for e in todo}
-    progress = SweepProgress(len(todo), skipped=summary.skipped, quiet=quiet, where=executor.where)
+    progress = SweepProgress(len(todo), quiet=quiet)
     t0 = time.perf_counter()
 
     def on_result(res: EpisodeResult) -> None:
