@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -191,3 +192,26 @@ def test_robot_killed_and_restarted_mid_task_the_pipeline_keeps_its_map_and_fini
     assert e["tasks"][0]["success"] is True, log_of(run)
     assert any(ev in ("disconnected", "stale odometry", "stale camera") for ev in e["events"]), e["events"]
     assert e["grasped"] == ["crackers_1"]
+
+
+@pytest.mark.slow
+def test_the_pipeline_killed_mid_motion_the_robot_stops_by_its_deadman(procs, observer_factory):
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    robot = procs.robot(port, rate=1.0, camera_hz=5.0)
+    obs = observer_factory(port)
+    run = procs.aptk(["live", "run", "--connect", ep, "--instruction", TASK2], "pipeline")
+    # kill while the newest command is a moving one and the base follows it
+    obs.wait_for(lambda o: o.cmds and (abs(o.cmds[-1][1]) > 0.1 or abs(o.cmds[-1][2]) > 0.1) and o.odom
+                 and (abs(o.odom[-1][1]) > 0.05 or abs(o.odom[-1][2]) > 0.05), 150, "the robot moving")
+    run.kill()  # SIGKILL: the pipeline cannot send a last zero
+    run.wait(10)
+    t_kill = time.monotonic()
+    obs.wait_for(lambda o: o.odom and o.odom[-1][1] == 0.0 and o.odom[-1][2] == 0.0, 5, "the deadman stop")
+    assert time.monotonic() - t_kill < 2.0
+    n = len(obs.odom)
+    time.sleep(1.0)
+    assert all(v == 0.0 and w == 0.0 for _s, v, w in obs.odom[n:])
+    robot.send_signal(signal.SIGINT)
+    assert robot.wait(30) == 130
+    assert re.search(r"(?<!\d)[1-9]\d* deadman stops", log_of(robot)), log_of(robot)  # the deadman stopped it
