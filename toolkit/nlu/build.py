@@ -282,7 +282,8 @@ def label(tree: Phrase, world: WorldHypothesis | None, behavior: tuple[str, str]
             if p.label == "VP" and len(reachable) > 1:
                 nearest = min(reachable, key=lambda o: dist[idx[o]])
                 if nearest != target:
-                    raise CorpusError(f"{where}: behavior target {target!r} is not the nearest of {sorted(reachable)} ({nearest!r}); the corpus convention picks the nearest")
+                    raise CorpusError(f"{where}: behavior target {target!r} is not the nearest of {sorted(reachable)} "
+                                      f"({nearest!r}); the corpus convention picks the nearest")
             beh = {(btype, target)}
         out[path] = {"perception": frozenset(perc), "annotation": frozenset(ann)}
         if world is not None:

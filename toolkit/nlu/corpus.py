@@ -15,7 +15,7 @@ from typing import Any, Iterable
 
 from ..atomic import write_json_atomic
 from ..errors import CorpusError
-from ..messages import WorldHypothesis, WorldObject, WorldRelation
+from ..messages import WorldHypothesis, WorldObject
 from ..transforms import Transform
 from .symbols import Symbol, format_symbol, parse_symbol
 from .tree import Phrase, parse_tree

@@ -38,7 +38,8 @@ class Grounding:
 
 
 class Grounder:
-    def __init__(self, perception: LogLinearModel, annotation: LogLinearModel, behavior: LogLinearModel, parser: Parser | None, meta: dict | None = None) -> None:
+    def __init__(self, perception: LogLinearModel, annotation: LogLinearModel, behavior: LogLinearModel,
+                 parser: Parser | None, meta: dict | None = None) -> None:
         self.perception = perception
         self.annotation = annotation
         self.behavior = behavior

@@ -67,7 +67,8 @@ def items_for(name: str, entries: Iterable[Entry], space=None) -> list[tuple]:
     return out
 
 
-def train_model(name: str, entries: Sequence[Entry], *, l2: float | None = None, max_iter: int = 300, unknown_weight: float | None = None) -> tuple[LogLinearModel, dict]:
+def train_model(name: str, entries: Sequence[Entry], *, l2: float | None = None, max_iter: int = 300,
+                unknown_weight: float | None = None) -> tuple[LogLinearModel, dict]:
     space = space_for(name)
     t0 = time.perf_counter()
     if name == "symbols":
