@@ -11,6 +11,7 @@ BENCHES = (
     "bench.ingest_throughput",
     "bench.nlu_behavior",
     "bench.nlu_h2sl",
+    "bench.nlu_freeform",
     "bench.perception_loop",
     "bench.mapping_update",
     "bench.pipeline_replay",

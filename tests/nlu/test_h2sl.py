@@ -74,3 +74,34 @@ def test_nested_and_alias_forms(tmp_path):
                  '</region_container><object_color object_color="na"/><rule_number number="2"/></grounding_set><NN text="block" order="0"/></NP></root>')
     e = read_h2sl(p)
     assert e.groundings["0"]["symbols"] == {("region_container", "right", "row", "a+b"), ("object_color", "na"), ("rule_number", "2")}
+
+
+def test_generic_candidates_cover_the_manipulation_corpus(h2sl_manipulation_dir):
+    from toolkit.nlu.generic import GenericSpace
+    from toolkit.nlu.models import items_for
+
+    es = import_dir(h2sl_manipulation_dir)
+    space = GenericSpace()
+    space.learn(es)
+    assert space.kinds["container"][1] == "objs" and space.kinds["region_container"][2] == "objs"
+    total = covered = 0
+    for tree, gold, ctx in items_for("symbols", es[:12], space):
+        for path, p in tree.postorder():
+            children = [(tree.at(k), gold.get(k, frozenset())) for k in p.child_paths(path)]
+            cands, U = space.candidates(p, children, ctx)
+            assert U.shape == (len(cands), len(space.feature_names())) and len(set(cands)) == len(cands)
+            truth = gold.get(path, frozenset())
+            total += len(truth)
+            covered += len(truth & set(cands))
+    assert covered / total >= 0.97, (covered, total)
+
+
+@pytest.mark.slow
+def test_generic_mode_trains_on_the_manipulation_corpus(h2sl_manipulation_dir):
+    from toolkit.nlu.models import evaluate, train_model
+
+    es = import_dir(h2sl_manipulation_dir)[:20]
+    model, info = train_model("symbols", es)
+    assert info["uncovered_gold_symbols"] <= 0.02 * sum(len(g["symbols"]) for e in es for g in e.groundings.values())
+    r = evaluate(model, "symbols", es)
+    assert r["n"] == 20 and 0.0 <= r["complete_accuracy"] <= r["root_accuracy"] <= 1.0

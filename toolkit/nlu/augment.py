@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 
 from .build import head_class, np_head, pp_relation, pp_tokens
-from .corpus import Context, Entry
+from .corpus import Entry
 from .lexicon import CLASS_WORDS, FILLER_TAGS, PREPOSITIONS, REL_PREFIX, SOURCE, source_relation
 from .symbols import Symbol
 from .tree import Phrase, Word

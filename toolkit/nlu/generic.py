@@ -22,10 +22,11 @@ from .symbols import Symbol
 from .tree import Phrase
 
 MAX_RANK = 4
-MAX_SIZE = 12  # group sizes above this share one feature
+MAX_SIZE = 12
+PLACES = ("x_min", "x_max", "x_mid", "y_min", "y_max", "y_mid")  # group sizes above this share one feature
 WORLD_CAP = 400  # a kind with more candidates over a whole world is composed from the children
-SMALL_CAT = 24
-NOT_APPLICABLE = {"na"}  # h2sl's "not applicable" value: shared by unrelated roles, so no evidence of one domain  # a categorical domain this small is enumerated in full when composing
+SMALL_CAT = 24  # a categorical domain this small is enumerated in full when composing
+NOT_APPLICABLE = {"na"}  # h2sl's "not applicable" value: shared by unrelated roles, so no evidence of one domain
 
 
 class GenericContext:
@@ -43,6 +44,18 @@ class GenericContext:
             for k, i in enumerate(same):
                 self.rank[i] = k + 1
                 self.rrank[i] = len(same) - k
+        self.pos = pos
+        # where an object or a group lies among its kind along x and y: first, last or between
+        self.place: dict[str, list[str]] = {}
+        for t in set(self.type.values()):
+            same = [i for i in self.ids if self.type[i] == t]
+            if len(same) > 1:
+                for ax, name in ((0, "x"), (1, "y")):
+                    order = sorted(same, key=lambda i: (pos[i][ax], i))
+                    self.place.setdefault(order[0], []).append(f"{name}_min")
+                    self.place.setdefault(order[-1], []).append(f"{name}_max")
+                    if len(order) % 2 == 1 and len(order) > 2:
+                        self.place.setdefault(order[len(order) // 2], []).append(f"{name}_mid")
         self.count = {t: sum(1 for i in self.ids if self.type[i] == t) for t in set(self.type.values())}
         self.types = sorted(t for t in set(self.type.values()) if t != "robot")
         self.prepared: dict = {}
@@ -59,6 +72,19 @@ class GenericContext:
                     for b in range(a + 2, len(order) + 1):
                         if b - a < len(order):
                             self.groups.setdefault("+".join(sorted(order[a:b])), (t, name, b - a))
+        # a group's place among the groups of its type and size (the row on the right, the left column)
+        self.group_place: dict[str, list[str]] = {}
+        by_kind: dict[tuple, list[str]] = {}
+        for g, (t, _arr, size) in self.groups.items():
+            by_kind.setdefault((t, size), []).append(g)
+        for gs in by_kind.values():
+            if len(gs) < 2:
+                continue
+            centre = {g: np.mean([pos[i] for i in g.split("+")], axis=0) for g in gs}
+            for ax, name in ((0, "x"), (1, "y")):
+                order = sorted(gs, key=lambda g: (centre[g][ax], g))
+                self.group_place.setdefault(order[0], []).append(f"{name}_min")
+                self.group_place.setdefault(order[-1], []).append(f"{name}_max")
 
 
 class GenericSpace:
@@ -71,6 +97,7 @@ class GenericSpace:
         self.col = {f: i for i, f in enumerate(self.names)}
         self.frozen = bool(self.names)
         self._contexts: dict[tuple, GenericContext] = {}
+        self._place_words = set(self._words_of_place())
 
     # roles: "obj" (an object id of the world), "type" (an object type) or ("cat", [values])
     def learn(self, entries: Sequence[Entry]) -> None:
@@ -121,6 +148,7 @@ class GenericSpace:
         self.col = {f: i for i, f in enumerate(self.names)}
         self.frozen = True
         self._contexts = {}
+        self._place_words = set(self._words_of_place())
 
     def _feature_vocabulary(self, types: list[str]) -> list[str]:
         names = ["bias", "in_child"]
@@ -129,18 +157,37 @@ class GenericSpace:
             for i, r in enumerate(roles):
                 if r == "obj":
                     names += [f"{k}:{i}:type={t}" for t in types]
-                    names += [f"{k}:{i}:{x}" for x in ("child_object", "in_child_symbol", "type_word", "type_in_yield", "unique_type")]
+                    names += [f"{k}:{i}:{x}" for x in (
+                        "child_object", "in_child_symbol", "type_word", "type_in_yield", "unique_type", "member_of_child_group")]
+                    names += [f"{k}:{i}:place={q}" for q in PLACES] + [f"{k}:{i}:in_child_group={q}" for q in PLACES]
+                    names += [f"{k}:{i}:in_sized_group"] + [f"{k}:{i}:in_sized_group={q}" for q in PLACES]
+                    names += [f"{k}:{i}:{f}={q}:with={v}"
+                              for f in ("place", "in_child_group", "in_sized_group") for q in PLACES for v in self._words_of_place()]
                     names += [f"{k}:{i}:rank={q}" for q in range(1, MAX_RANK + 1)] + [f"{k}:{i}:rrank={q}" for q in range(1, MAX_RANK + 1)]
                 elif r == "objs":
                     names += [f"{k}:{i}:type={t}" for t in sorted({*types, "mixed"})]
                     names += [f"{k}:{i}:size={q}" for q in range(1, MAX_SIZE + 1)]
                     names += [f"{k}:{i}:arranged={a}" for a in ("all", "x", "y", "other")]
-                    names += [f"{k}:{i}:{x}" for x in ("in_child_symbol", "child_objects", "has_child_object", "type_word", "type_in_yield")]
+                    names += [f"{k}:{i}:{x}" for x in (
+                        "in_child_symbol", "child_objects", "has_child_object", "type_word", "type_in_yield", "size_is_child_value",
+                        "within_child_group")]
+                    names += [f"{k}:{i}:place={q}" for q in PLACES]
+                    names += [f"{k}:{i}:place={q}:with={v}" for q in PLACES for v in self._words_of_place()]
                 else:
                     vals = types if r == "type" else r[1]
                     names += [f"{k}:{i}={v}" for v in vals] + [f"{k}:{i}={v}:in_child" for v in vals]
                     names += [f"{k}:{i}:{x}" for x in ("val_in_child", "val_word", "val_in_yield")]
         return names
+
+    def _words_of_place(self) -> list[str]:
+        """Values that may say where a thing is (spatial relations: "left", "center"): the non-numeric
+        values of small categorical domains; paired with places, the model learns which means which."""
+        vals = set()
+        for roles in self.kinds.values():
+            for r in roles:
+                if isinstance(r, tuple) and len(r[1]) <= SMALL_CAT:
+                    vals |= {v for v in r[1] if not v.isdigit() and v not in NOT_APPLICABLE}
+        return sorted(vals)
 
     def meta(self) -> dict:
         return {"generic": {"kinds": {k: [list(r) if isinstance(r, tuple) else r for r in v] for k, v in self.kinds.items()}, "features": self.names}}
@@ -236,6 +283,10 @@ class GenericSpace:
         by_arg: dict[str, list] = {}  # value -> cands having it among their arguments (or group members)
         child_object: dict[str, list] = {}
         members: list[tuple[int, int, int, frozenset]] = []  # (cand, col exact, col some, member ids)
+        objects: list[tuple[int, str, str]] = []  # (cand, object id, column prefix) of object roles
+        sized: dict[str, list] = {}  # a group size as a value -> [(cand, col)]
+        within: list[tuple[int, int, frozenset]] = []  # (cand, col, member ids)
+        groups_of: list[tuple[int, str, str]] = []  # (cand, group, column prefix) of object-set roles
         kind_in_child = np.zeros(n, dtype=np.int64)
         contains_col = {k2: np.zeros(n, dtype=np.int64) for k2 in self.kinds}
         for ci, s in enumerate(cands):
@@ -249,6 +300,8 @@ class GenericSpace:
                            f"{k}:{i}:rrank={min(ctx.rrank.get(a, MAX_RANK), MAX_RANK)}"]
                     if ctx.count.get(t, 0) == 1:
                         fs.append(f"{k}:{i}:unique_type")
+                    fs += [f"{k}:{i}:place={q}" for q in ctx.place.get(a, ())]
+                    objects.append((ci, a, f"{k}:{i}"))
                     child_object.setdefault(a, []).append((ci, col[f"{k}:{i}:child_object"]))
                     by_value.setdefault(a, []).append((ci, col[f"{k}:{i}:in_child_symbol"], -1))
                     by_word.setdefault(t, []).append((ci, col[f"{k}:{i}:type_word"], col[f"{k}:{i}:type_in_yield"]))
@@ -259,6 +312,10 @@ class GenericSpace:
                         ts = {ctx.type.get(x, "") for x in ids}
                         t = ts.pop() if len(ts) == 1 else "mixed"
                     fs += [f"{k}:{i}:type={t}", f"{k}:{i}:size={min(size, MAX_SIZE)}", f"{k}:{i}:arranged={arranged}"]
+                    fs += [f"{k}:{i}:place={q}" for q in ctx.group_place.get(a, ())]
+                    sized.setdefault(str(size), []).append((ci, col[f"{k}:{i}:size_is_child_value"]))
+                    within.append((ci, col[f"{k}:{i}:within_child_group"], frozenset(ids)))
+                    groups_of.append((ci, a, f"{k}:{i}"))
                     by_value.setdefault(a, []).append((ci, col[f"{k}:{i}:in_child_symbol"], -1))
                     by_word.setdefault(t, []).append((ci, col[f"{k}:{i}:type_word"], col[f"{k}:{i}:type_in_yield"]))
                     members.append((ci, col[f"{k}:{i}:child_objects"], col[f"{k}:{i}:has_child_object"], frozenset(ids)))
@@ -282,19 +339,20 @@ class GenericSpace:
             "by_value": arr(by_value), "by_word": arr(by_word), "child_object": arr(child_object),
             "by_arg": {a: set(v) for a, v in by_arg.items()}, "kind_in_child": kind_in_child,
             "contains_col": contains_col, "all": set(range(n)), "in_child": col["in_child"], "members": members,
+            "objects": objects, "sized": arr(sized), "within": within, "groups": groups_of,
         }
 
     def candidates(self, phrase: Phrase, children, ctx: GenericContext):
         prep = self._prepare(ctx)
-        cands, U = prep["cands"], self._fill(prep, phrase, children)
+        cands, U = prep["cands"], self._fill(prep, phrase, children, ctx)
         extra = self._composed(children, ctx, prep["index"])
         if extra:
             more = self._build(extra, ctx)
             cands = cands + extra
-            U = np.concatenate([U, self._fill(more, phrase, children)], axis=0)
+            U = np.concatenate([U, self._fill(more, phrase, children, ctx)], axis=0)
         return cands, U
 
-    def _fill(self, prep: dict, phrase: Phrase, children) -> np.ndarray:
+    def _fill(self, prep: dict, phrase: Phrase, children, ctx: GenericContext) -> np.ndarray:
         """The world's rows plus what depends on this phrase: its words and its children's groundings."""
         U = prep["U0"].copy()
         child: set = set()
@@ -328,6 +386,61 @@ class GenericSpace:
                     U[ci, c_exact] = 1
                 if ids & child_objs:
                     U[ci, c_some] = 1
+        said = [v for v in child_args if v in self._place_words]
+        if said:
+            col = self.col
+            for ci, oid, pre in prep["objects"]:
+                for q in ctx.place.get(oid, ()):
+                    for v in said:
+                        U[ci, col[f"{pre}:place={q}:with={v}"]] = 1
+            for ci, gid, pre in prep["groups"]:
+                for q in ctx.group_place.get(gid, ()):
+                    for v in said:
+                        U[ci, col[f"{pre}:place={q}:with={v}"]] = 1
+        groups = [frozenset(a.split("+")) for a in child_args if "+" in a]
+        if groups:
+            col = self.col
+            pos = ctx.pos
+            for ci, oid, pre in prep["objects"]:
+                for g in groups:
+                    if oid in g:
+                        U[ci, col[f"{pre}:member_of_child_group"]] = 1
+                        # its place in that group: "the middle block of the row"
+                        for ax, name in ((0, "x"), (1, "y")):
+                            order = sorted(g, key=lambda i: (pos[i][ax], i))
+                            qs = []
+                            if oid == order[0]:
+                                qs.append(f"{name}_min")
+                            if oid == order[-1]:
+                                qs.append(f"{name}_max")
+                            if len(order) % 2 == 1 and oid == order[len(order) // 2]:
+                                qs.append(f"{name}_mid")
+                            for q in qs:
+                                U[ci, col[f"{pre}:in_child_group={q}"]] = 1
+                                for v in said:
+                                    U[ci, col[f"{pre}:in_child_group={q}:with={v}"]] = 1
+            for ci, c, ids in prep["within"]:
+                if any(ids < g for g in groups):
+                    U[ci, c] = 1
+        sizes = {int(a) for a in child_args if a.isdigit()}
+        if sizes:
+            # "the five blocks on the right": members of a world group of that size, by its place
+            col = self.col
+            member_of: dict[str, set[str]] = {}
+            for g, (_t, _arr, size) in ctx.groups.items():
+                if size in sizes:
+                    for oid in g.split("+"):
+                        member_of.setdefault(oid, set()).update(["", *ctx.group_place.get(g, ())])
+            for ci, oid, pre in prep["objects"]:
+                for q in member_of.get(oid, ()):
+                    U[ci, col[f"{pre}:in_sized_group" + (f"={q}" if q else "")]] = 1
+                    if q:
+                        for v in said:
+                            U[ci, col[f"{pre}:in_sized_group={q}:with={v}"]] = 1
+        for a in child_args:
+            m = prep["sized"].get(a)
+            if m is not None:
+                U[m[:, 0], m[:, 1]] = 1
         for a in child_args:
             m = prep["by_value"].get(a)
             if m is not None:

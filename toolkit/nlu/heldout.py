@@ -139,7 +139,10 @@ def accuracy(grounder, items: list[HeldOut]) -> dict:
             failures.append({
                 "text": h.text, "detectors": sorted(dets), "relations": sorted(f"{x}({y},{z})" for x, y, z in rels),
                 "behavior": f"{btype}({bs[0].target if bs else None})",
-                "expected": {"detectors": sorted(h.detectors), "relations": sorted(f"{x}({y},{z})" for x, y, z in h.relations), "behavior": f"{h.behavior}({target})"},
+                "expected": {
+                    "detectors": sorted(h.detectors), "relations": sorted(f"{x}({y},{z})" for x, y, z in h.relations),
+                    "behavior": f"{h.behavior}({target})",
+                },
                 "parse": g.parse,
             })
     n = len(items)

@@ -109,7 +109,7 @@ REL_PREFIX: dict[str, str] = {
     "are": "VBP", "was": "VBD",
     "lying": "VBG", "sitting": "VBG", "resting": "VBG", "standing": "VBG", "waiting": "VBG", "laying": "VBG",
     "located": "VBN", "placed": "VBN", "kept": "VBN", "stored": "VBN", "found": "VBN", "put": "VBN",
-    "sitting": "VBG", "currently": "RB", "right": "RB", "just": "RB",
+    "currently": "RB", "right": "RB", "just": "RB",
 }
 # request wording around the command ("could you please ...", "i need you to ...", "... for me"),
 # kept in an INTJ phrase at the start or end of the sentence
