@@ -77,6 +77,7 @@ def transport_cost(n: int = 60) -> dict:
         client.subscribe(tp, on)
     time.sleep(1.0)
     rows = []
+    lost = 0
     frames: list[Frame] = []
     for t_ns, res, odom, m2o in renders:
         got.clear()
@@ -92,14 +93,18 @@ def transport_cost(n: int = 60) -> dict:
         t1 = time.perf_counter_ns()
         for topic, data in msgs:
             robot.publish(topic, data)
-        if not got.wait(5.0):
-            raise RuntimeError("a frame did not arrive over loopback in 5 s")
+        if not got.wait(2.0):
+            lost += 1  # images go with congestion control DROP: under load one may not arrive
+            continue
         frame = None
         while frame is None and time.perf_counter_ns() - t0 < 5e9:
             frame = latest.take()
             if frame is None:
                 time.sleep(0.0005)
         t3 = time.perf_counter_ns()
+        if frame is None:
+            lost += 1
+            continue
         frames.append(frame)
         rows.append({"serialize_s": (t1 - t0) / 1e9, "total_s": (t3 - t0) / 1e9, "send_receive_s": (recv_ns[-1] - t1) / 1e9})
     client.close()
@@ -114,7 +119,7 @@ def transport_cost(n: int = 60) -> dict:
     pipe.close()
     tot = float(np.median([r["total_s"] for r in rows]))
     step = float(np.median(steps))
-    return {"frames": n, "bytes_per_frame": int(sum(len(d) for _t, d in msgs)),
+    return {"frames": n, "lost": lost, "bytes_per_frame": int(sum(len(d) for _t, d in msgs)),
             "serialize_p50_s": float(np.median([r["serialize_s"] for r in rows])),
             "send_receive_p50_s": float(np.median([r["send_receive_s"] for r in rows])),
             "transport_p50_s": tot, "transport_p99_s": float(np.percentile([r["total_s"] for r in rows], 99)),
@@ -202,11 +207,14 @@ def main(argv=None) -> int:
                 runs[mode] = {"latency_p50_s": c["latency_p50_s"], "latency_p99_s": c["latency_p99_s"], "cycles": c["cycles"],
                               "perception_loop_period_s": e["table1"].get("perception_loop_period_s"),
                               "dropped_frames": c["dropped_frames"], "task_success": e["tasks"][0]["success"] if e["tasks"] else None,
-                              "task_time_s": e["tasks"][0]["time_s"] if e["tasks"] else None, "held_s": c["held_s"]}
+                              "task_time_s": e["tasks"][0]["time_s"] if e["tasks"] else None, "held_s": c["held_s"],
+                              "frame_age_at_take_p50_s": c["frame_age_at_take_p50_s"], "executive_p50_s": c["executive_p50_s"]}
                 r = runs[mode]
                 print(f"{mode.upper()}: frame->/cmd_vel latency p50 {r['latency_p50_s'] * 1e3:.0f} ms, p99 {r['latency_p99_s'] * 1e3:.0f} ms "
                       f"over {r['cycles']} cycles; perception loop period {r['perception_loop_period_s'] * 1e3:.0f} ms; "
-                      f"task {'ok' if r['task_success'] else 'FAILED'} in {r['task_time_s']} s", flush=True)
+                      f"(the frame's age when taken p50 {r['frame_age_at_take_p50_s'] * 1e3:.0f} ms, executive p50 "
+                      f"{r['executive_p50_s'] * 1e3:.0f} ms); task {'ok' if r['task_success'] else 'FAILED'} in "
+                      f"{r['task_time_s']:.1f} s", flush=True)
             doc["latency"] = runs
             target = runs["ap"]["perception_loop_period_s"] + 0.030
             doc["latency_target_s"] = target
@@ -218,7 +226,7 @@ def main(argv=None) -> int:
             e = live_run("ap", args.rate, args.camera_hz, work, tasks, timeout_s=args.soak, max_tasks=None,
                          sample=soak_sampler(args.soak))
             s = e["samples"]
-            half = [x for x in s if x["t_s"] >= args.soak / 2]
+            half = [x for x in s[:-1] if x["t_s"] >= args.soak / 2]  # the last sample may fall in the shutdown
             slope = float(np.polyfit([x["t_s"] for x in half], [x["rss_mb"] for x in half], 1)[0]) * 60 if len(half) >= 3 else None
             c = e["counts"]
             doc["soak"] = {"seconds": args.soak, "cycles": c["cycles"], "tasks_ended": sum(1 for t in e["tasks"] if t["time_s"] is not None),

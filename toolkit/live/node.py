@@ -147,6 +147,8 @@ class PipelineNode:
         self._last_res: StepResult | None = None
         self._t0_ns: int | None = None
         self.task: TaskState | None = None
+        self.take_delays_s: list[float] = []
+        self.decide_s: list[float] = []  # the executive and the task logic, wall seconds
         self.grasped: list[str | None] = []  # the object the robot's arm reported, one per ended task
         for topic in SUBSCRIBED:
             transport.subscribe(topic, self.latest.on_message)
@@ -249,6 +251,9 @@ class PipelineNode:
                 if frame is None:
                     self.latest.wait(0.02)
                     continue
+                taken = self.latest.now_ns()
+                if taken is not None:  # the frame's age when the pipeline got it (render, transport, partners)
+                    self.take_delays_s.append((taken - frame.stamp_ns) / 1e9)
                 if self._t0_ns is None:
                     self._t0_ns = frame.stamp_ns
                 task = self.task if self.task is not None else self._start_task(pipe, pending.popleft(), frame.stamp_ns)
@@ -301,7 +306,9 @@ class PipelineNode:
         self.metrics.on_step(res)
         task.record.cycles += 1
         self._last_res = res
+        t0 = time.perf_counter()
         dec = decide(pipe, ex, task, res, frame)
+        self.decide_s.append(time.perf_counter() - t0)
         self._last_motion = dec.status
 
         def report() -> None:  # once the first command is out: status, map and viewer cost no latency
@@ -401,6 +408,8 @@ class PipelineNode:
                   "motion_s": self.metrics.motion_s, "distance_m": self.metrics.distance_m,
                   "latency_p50_s": float(np.percentile(lat, 50)) if len(lat) else None,
                   "latency_p99_s": float(np.percentile(lat, 99)) if len(lat) else None,
+                  "frame_age_at_take_p50_s": float(np.median(self.take_delays_s)) if self.take_delays_s else None,
+                  "executive_p50_s": float(np.median(self.decide_s)) if self.decide_s else None,
                   "recorded_messages": self.recorder.messages if self.recorder else 0}
         extra: dict[str, Any] = {"grasped": list(self.grasped), "events": list(self.events)}
         if self.pipe is None:  # stopped before the pipeline was built
