@@ -82,7 +82,7 @@ def info_problems(info: Any) -> list[str]:
     if isinstance(cam.get("intrinsics"), dict):
         _check(cam["intrinsics"], _INTRINSICS, "camera.intrinsics.", out)
     for k, v in ((info.get("sync") or {}).get("skew") or {}).items():
-        if v is not None and not (isinstance(v, dict) and all(_is(v.get(x), _INT, True) for x in ("mean_ns", "p50_ns", "max_ns"))):
+        if v is not None and not (isinstance(v, dict) and all(x in v and _is(v[x], _INT, True) for x in ("mean_ns", "p50_ns", "max_ns"))):
             out.append(f"sync.skew.{k} should be a mapping of mean_ns, p50_ns, max_ns integers")
     pol = (info.get("sync") or {}).get("policy") or {}
     for k in ("max_depth_skew_ns", "max_pose_skew_ns", "max_scan_skew_ns"):
