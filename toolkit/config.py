@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -30,9 +30,12 @@ class RunConfig:
     image_width: int = 320
     image_height: int = 240
     max_cycles: int = 600
-    extra: dict[str, Any] = field(default_factory=dict)
+    compute: str = "measured"  # the closed loop's clock: "measured" (wall time here) or a compute profile (husky-2019)
+    commitment: bool = True  # the policy keeps its target while it makes headway (toolkit/planning/policy.py)
+    depth_obstacles: bool = True  # the camera's depth image marks obstacles in the planning grid (planning/depth.py)
 
     def __post_init__(self) -> None:
+        _check_types(self)
         if self.mode not in MODES:
             raise ConfigError(f"config: mode must be one of {MODES}, got {self.mode!r}")
         if not (1 <= self.particles <= 10000):
@@ -43,6 +46,14 @@ class RunConfig:
             raise ConfigError("config: resample_threshold must be in (0, 1]")
         if self.sensing_range_m is not None and self.sensing_range_m <= 0:
             raise ConfigError("config: sensing_range_m must be positive")
+        from .replay.compute import check_compute
+
+        check_compute(self.compute)
+
+        for name, lo, hi in _INT_RANGES:
+            v = getattr(self, name)
+            if not lo <= v <= hi:
+                raise ConfigError(f"config: {name} must be in {lo}..{hi}, got {v}")
 
     def replace(self, **kw) -> "RunConfig":
         return dataclasses.replace(self, **kw)
@@ -66,7 +77,10 @@ class RunConfig:
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"config file not found: {path}")
-        text = path.read_text()
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as e:
+            raise ConfigError(f"{path}: not a UTF-8 text file ({e.reason} at byte {e.start})") from None
         try:
             if path.suffix == ".toml":
                 d = tomllib.loads(text)
@@ -77,3 +91,25 @@ class RunConfig:
         if not isinstance(d, dict):
             raise ConfigError(f"{path}: expected a mapping at the top level")
         return RunConfig.from_dict(d, where=str(path))
+
+
+_INT_RANGES = (("seed", 0, 2**63 - 1), ("keyframe_stride", 1, 10_000), ("keyframe_capacity", 1, 100_000),
+               ("image_width", 16, 4096), ("image_height", 12, 4096), ("max_cycles", 1, 10_000_000))
+_KINDS = {"int": (int,), "float": (int, float), "str": (str,), "bool": (bool,), "float | None": (int, float, type(None))}
+
+
+def _check_types(cfg: RunConfig) -> None:
+    """Each field of the type it is declared with (a TOML/YAML value of another type is named at load
+    time, not found at the first cycle); floats must be finite."""
+    import math
+
+    for f in dataclasses.fields(cfg):
+        kinds = _KINDS.get(str(f.type))
+        if kinds is None:
+            continue
+        v = getattr(cfg, f.name)
+        bad = not isinstance(v, kinds) or (isinstance(v, bool) and bool not in kinds)
+        if not bad and isinstance(v, float) and not math.isfinite(v):
+            raise ConfigError(f"config: {f.name} must be a finite number, got {v}")
+        if bad:
+            raise ConfigError(f"config: {f.name} must be {f.type.replace('|', 'or')}, got {type(v).__name__} {v!r}")

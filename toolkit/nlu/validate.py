@@ -9,6 +9,7 @@ from pathlib import Path
 from ..classes import BEHAVIOR_TYPES, CLASS_NAMES, RELATIONS
 from ..errors import AptkError, CorpusError
 from .corpus import BASE_DIR, Entry, context_world, entry_from_json
+from ..resources import data_path
 
 
 def _check_schema(d: dict, where: str) -> list[str]:
@@ -16,7 +17,7 @@ def _check_schema(d: dict, where: str) -> list[str]:
         import jsonschema
     except ImportError:  # the structural checks below cover the same ground
         return []
-    schema = json.loads((Path(__file__).resolve().parents[2] / "corpus" / "schema.json").read_text())
+    schema = json.loads((data_path("corpus", "schema.json")).read_text())
     v = jsonschema.Draft202012Validator(schema)
     return [f"{where}: field '{'.'.join(str(p) for p in err.absolute_path) or '(top)'}': {err.message}" for err in v.iter_errors(d)]
 
@@ -85,6 +86,8 @@ def check_entry(e: Entry) -> list[str]:
 
 def validate_corpus(path: str | Path | None = None) -> dict:
     p = Path(path) if path else BASE_DIR
+    if not p.exists():
+        raise CorpusError(f"{p}: no such corpus file or folder")
     files = sorted(p.glob("*.json")) if p.is_dir() else [p]
     if not files:
         raise CorpusError(f"{p}: no *.json corpus files")
@@ -99,6 +102,9 @@ def validate_corpus(path: str | Path | None = None) -> dict:
             d = json.loads(f.read_text(encoding="utf-8"))
         except json.JSONDecodeError as ex:
             errors.append(f"{f}:{ex.lineno}: not valid JSON: {ex.msg}")
+            continue
+        except UnicodeDecodeError as ex:
+            errors.append(f"{f}: not a UTF-8 text file ({ex.reason} at byte {ex.start})")
             continue
         schema_errs = _check_schema(d, str(f))
         if schema_errs:
