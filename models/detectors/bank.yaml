@@ -47,7 +47,7 @@ detectors:
   classes:
   - crackers_box
   cost_s: 0.001952
-  threshold: 0.3
+  threshold: 0.35
   calibration:
     crackers_box:
       a: 2.6815
@@ -66,7 +66,7 @@ detectors:
   classes:
   - drill
   cost_s: 0.00192
-  threshold: 0.3
+  threshold: 0.35
   calibration:
     drill:
       a: 3.6805
@@ -104,7 +104,7 @@ detectors:
   classes:
   - bottle
   cost_s: 0.001943
-  threshold: 0.3
+  threshold: 0.35
   calibration:
     bottle:
       a: 2.7386
@@ -123,7 +123,7 @@ detectors:
   classes:
   - bowl
   cost_s: 0.001978
-  threshold: 0.3
+  threshold: 0.4
   calibration:
     bowl:
       a: 2.8062
@@ -142,7 +142,7 @@ detectors:
   classes:
   - can
   cost_s: 0.001938
-  threshold: 0.3
+  threshold: 0.35
   calibration:
     can:
       a: 2.9814
@@ -181,7 +181,7 @@ detectors:
   classes:
   - table
   cost_s: 0.000654
-  threshold: 0.3
+  threshold: 0.35
   nms_iou: 0.5
   calibration:
     table:
@@ -278,7 +278,7 @@ detectors:
   classes:
   - book
   cost_s: 0.001927
-  threshold: 0.3
+  threshold: 0.4
   calibration:
     book:
       a: 3.1768
@@ -316,7 +316,7 @@ detectors:
   classes:
   - banana
   cost_s: 0.004917
-  threshold: 0.3
+  threshold: 0.35
   calibration:
     banana:
       a: 1.8142

@@ -192,4 +192,43 @@ def test_cli_eval_reports_the_outside_set_and_records_calibrations_fitted_elsewh
     assert "out-of-generator set outside" in text and "calibrations fitted on smoke-calib" in text
     meta = json.loads((out / "ball.json").read_text())
     assert meta["metrics"]["calibration_data"]["name"] == "smoke-calib" and "outside" in meta["metrics"]
-    DetectorBank.load(out / "bank.yaml")  # still loads with what was written
+    from toolkit.perception.report import THRESHOLD_GRID
+
+    bank = DetectorBank.load(out / "bank.yaml")  # loads with what was written
+    assert all(bank.get(n).threshold in THRESHOLD_GRID for n in ("ball", "box"))
+    assert set(bank.get("ball").calibration) == {"ball"}
+
+
+def test_cached_raw_outputs_give_the_banks_detections(tmp_path):
+    from toolkit.perception.bank import DetectorBank
+    from toolkit.perception.evaluate import CachedDetections, raw_detections
+    from toolkit.perception.train import SMOKE_CONFIG, train_bank
+
+    out = tmp_path / "bank"
+    train_bank(out, ["ball", "box"], general=False, cfg=SMOKE_CONFIG, train_spec=D.SMOKE, quiet=True, log=lambda *a: None)
+    import torch
+
+    from toolkit.integrity import sha256_file
+    from toolkit.perception.model import NetSpec, TinyDet, export_onnx
+
+    torch.manual_seed(0)
+    net = TinyDet(NetSpec(1, 1.0)).eval()
+    with torch.no_grad():  # an untrained net that fires: scores around 0.3 with peaks all over
+        net.head[-1].bias[0] = -0.8
+    export_onnx(net, out / "ball.onnx")
+    meta = json.loads((out / "ball.json").read_text())
+    meta["sha256"] = sha256_file(out / "ball.onnx")
+    (out / "ball.json").write_text(json.dumps(meta))
+    bank = DetectorBank.load(out / "bank.yaml")
+    bank.get("ball").threshold = 0.3
+    s = D.build(D.SMOKE_EVAL, tmp_path / "cache", quiet=True)
+    cached = CachedDetections(bank, s)
+    assert list((s.path / "raw").glob("ball-*.json"))  # written once, read back the second time
+    assert raw_detections(bank.get("ball"), s) == cached.raws["ball"]
+    n = 0
+    for i in range(len(s)):
+        a = bank.detect(np.asarray(s.images[i]), bank.names)
+        b = cached.detect(i, bank.names)
+        assert [(d.class_name, d.box, d.score, d.evidence) for d in a] == [(d.class_name, d.box, d.score, d.evidence) for d in b]
+        n += len(a)
+    assert n > 0

@@ -29,9 +29,10 @@ from ..errors import PerceptionError
 from ..messages import Detection
 from .detector import Detector, TinyDetector
 from .yolo import YoloV8Detector
+from ..resources import DETECTORS_DIR
 
 FORMAT = "aptk-detector-bank/1"
-DEFAULT_BANK = Path(__file__).resolve().parents[2] / "models" / "detectors" / "bank.yaml"
+DEFAULT_BANK = DETECTORS_DIR / "bank.yaml"
 
 
 @dataclass(frozen=True)
@@ -102,6 +103,8 @@ class DetectorBank:
             e = dict(old.get(det.name, {}))
             e["name"] = det.name
             e["cost_s"] = round(float(det.cost_s), 6)
+            if isinstance(det, TinyDetector):  # `aptk perception eval --record` picks it
+                e["threshold"] = round(float(det.threshold), 4)
             cal = getattr(det, "calibration", None)
             if cal:
                 e["calibration"] = {c: v.to_json() for c, v in cal.items()}

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -36,8 +35,8 @@ def register(sub) -> None:
                    help="folder of hand-written held-out worlds with a manifest.yaml (default: the bundled ones)")
     e.add_argument("--no-outside", action="store_true", help="skip the out-of-generator set")
     e.add_argument("--record", action="store_true",
-                   help="fit the score calibrations on the calibration set, write them into bank.yaml and the "
-                        "metrics into each detector's metadata JSON")
+                   help="pick the operating thresholds and fit the score calibrations on the calibration set, "
+                        "write them into bank.yaml and the metrics into each detector's metadata JSON")
     e.add_argument("--save", type=Path, metavar="FILE", help="also write the result as JSON to FILE")
     e.add_argument("--quiet", action="store_true")
     e.set_defaults(func=_eval)
@@ -88,7 +87,7 @@ def _train(args) -> int:
 def _eval(args) -> int:
     from . import data as D
     from .bank import DetectorBank
-    from .report import evaluate_bank, format_table, record_metrics
+    from .report import evaluate_bank, fit_operating_points, format_table, record_metrics
 
     bank = DetectorBank.load(args.bank)
     quiet = args.quiet or args.json
@@ -98,8 +97,13 @@ def _eval(args) -> int:
         from .outside import build_outside
 
         outside = build_outside(folder=args.outside, quiet=quiet)
-    calib = D.build(D.SMOKE_CALIB if args.smoke else D.CALIB, quiet=quiet) if args.record else None
-    result = evaluate_bank(bank, D.build(spec, quiet=quiet), quiet=quiet, outside=outside, calib=calib)
+    calibration = None
+    if args.record:  # operating points first: the evaluation below is at the thresholds it writes
+        calibration = fit_operating_points(bank, D.build(D.SMOKE_CALIB if args.smoke else D.CALIB, quiet=quiet),
+                                           quiet=quiet)
+    result = evaluate_bank(bank, D.build(spec, quiet=quiet), quiet=quiet, outside=outside)
+    if calibration is not None:
+        result["calibration"] = calibration
     if args.record:
         record_metrics(bank, result)
     if args.save:

@@ -151,6 +151,7 @@ class ConcatSet:
         self.path = self.sets[0].path
         self.meta = self.sets[0].meta
         self.images = _ConcatImages([s.images for s in self.sets])
+        self.depth = None  # training sets carry none
         offs = self.images.offsets
         self.labels = {k: np.concatenate([s.labels[k] + (offs[j] if k == "image" else 0)
                                           for j, s in enumerate(self.sets)]) for k in self.sets[0].labels}

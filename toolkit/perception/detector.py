@@ -41,8 +41,11 @@ def make_session(path: Path, threads: int = 1):
     so.inter_op_num_threads = 1
     so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
     so.log_severity_level = 3
+    from ..integrity import verified_onnx
+
+    data = verified_onnx(path)  # sha256 against the metadata, finite weights (a flipped byte still loads)
     try:
-        return ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
+        return ort.InferenceSession(data, so, providers=["CPUExecutionProvider"])
     except Exception as e:  # onnxruntime raises its own opaque types for bad files
         raise PerceptionError(f"detector model {path} cannot be loaded by onnxruntime: {e}") from None
 
@@ -133,9 +136,13 @@ class TinyDetector(OnnxSessionDetector):
         return dets
 
     def detect(self, rgb: np.ndarray, depth: np.ndarray | None = None) -> list[Detection]:
-        out = []
         h, w = np.asarray(rgb).shape[:2]
-        for c, score, box in self.raw(rgb):
+        return self.to_detections(self.raw(rgb), w, h)
+
+    def to_detections(self, raw, w: int, h: int) -> list[Detection]:
+        """``raw`` peaks (at or above ``threshold``) of a ``w`` x ``h`` image as calibrated Detections."""
+        out = []
+        for c, score, box in raw:
             if c >= len(self.classes):
                 continue
             cal = self.calibration.get(self.classes[c], IDENTITY)

@@ -9,6 +9,7 @@ for it alone (its per-class detector), and the general detector is scored on its
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -126,8 +127,49 @@ def score_class(dets_per_image: list[list[tuple[float, tuple]]], gts_per_image: 
                       found_at_op, fp_at_op, false_on, n_img)
 
 
-def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool = False) -> dict:
-    """Per-class AP50 / recall / count on a rendered set for each tiny detector of the bank."""
+def raw_detections(det, data, advance=lambda n: None) -> list[list[tuple[int, float, tuple]]]:
+    """``det.raw`` at EVAL_THRESHOLD on every image of ``data``, cached beside the data set under a key
+    of the model file's bytes and the decoding settings (the output is a function of those): a second
+    evaluation reruns only the detectors that changed."""
+    import hashlib
+    import json
+
+    from ..atomic import write_json_atomic
+
+    h = hashlib.sha256(Path(det.model_path).read_bytes())
+    h.update(json.dumps([EVAL_THRESHOLD, det.nms_iou, det.max_detections, data.version]).encode())
+    path = Path(data.path) / "raw" / f"{det.name}-{h.hexdigest()[:16]}.json"
+    if path in _RAW_MEMO:
+        advance(len(data))
+        return _RAW_MEMO[path]
+    if path.is_file():
+        try:
+            out = [[(int(c), float(sc), tuple(float(v) for v in b)) for c, sc, b in img]
+                   for img in json.loads(path.read_text())]
+            if len(out) == len(data):
+                advance(len(data))
+                _RAW_MEMO[path] = out
+                return out
+        except (ValueError, TypeError):
+            pass  # a damaged cache entry is computed again
+    out = []
+    for i in range(len(data)):
+        out.append(det.raw(np.asarray(data.images[i]), threshold=EVAL_THRESHOLD))
+        advance(1)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(path, [[[c, sc, list(b)] for c, sc, b in img] for img in out], indent=None)
+    _RAW_MEMO[path] = out
+    return out
+
+
+_RAW_MEMO: dict[Path, list] = {}  # this process's raw outputs, by cache file
+
+
+def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool = False,
+                thresholds: dict[str, float] | None = None, sizes: bool = True) -> dict:
+    """Per-class AP50 / recall / precision / count on a rendered set for each tiny detector of the bank,
+    at each detector's operating threshold (or ``thresholds[name]``); ``sizes`` False skips the width
+    model of the calibration."""
     from ..progress import progress_bar
     from ..sim.camera import default_intrinsics
     from .detector import TinyDetector
@@ -135,35 +177,36 @@ def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool =
 
     lab = data.labels
     names = detectors or [d.name for d in bank.detectors if isinstance(d, TinyDetector)]
-    depth = getattr(data, "depth", None)  # with depth, the calibration learns the classes' widths too
+    depth = data.depth if sizes else None  # with depth, the calibration learns the classes' widths too
     intr = default_intrinsics(data.images.shape[2], data.images.shape[1]) if depth is not None else None
     out: dict = {}
     with progress_bar("evaluate", len(names) * len(data), quiet=quiet, unit="img") as advance:
         for name in names:
             det = bank.get(name)
+            thr = (thresholds or {}).get(name, det.threshold)
             per_class_dets: dict[str, list] = {c: [] for c in det.classes}
             per_class_gts: dict[str, list] = {c: [] for c in det.classes}
             others: list[list[tuple[str, tuple]]] = []
+            raws = raw_detections(det, data, advance)
             for i in range(len(data)):
-                raw = det.raw(np.asarray(data.images[i]), threshold=EVAL_THRESHOLD)
+                raw = raws[i]
                 rows = data.rows(i)
                 others.append([(CLASS_NAMES[int(lab["cls"][r])], tuple(lab["box"][r])) for r in rows])
                 dep = np.asarray(depth[i]) if depth is not None else None
                 for ci, c in enumerate(det.classes):
                     per_class_dets[c].append([
-                        (s, b, log_width_ratio(Detection(c, b, s), dep, intr) if dep is not None and s >= det.threshold else None)
+                        (s, b, log_width_ratio(Detection(c, b, s), dep, intr) if dep is not None and s >= thr else None)
                         for j, s, b in raw if j == ci])
                     k = CLASS_NAMES.index(c)
                     per_class_gts[c].append([(tuple(lab["box"][r]), bool(lab["pixels"][r] >= MIN_EVAL_PIXELS))
                                              for r in rows if lab["cls"][r] == k])
-                advance(1)
-            out[name] = {c: score_class(per_class_dets[c], per_class_gts[c], recall_threshold=det.threshold,
+            out[name] = {c: score_class(per_class_dets[c], per_class_gts[c], recall_threshold=thr,
                                         others_per_image=others)
                          for c in det.classes}
     return out
 
 
-def inside_recall(bank, data, min_pixels: int = MIN_EVAL_PIXELS) -> dict:
+def inside_recall(bank, data, min_pixels: int = MIN_EVAL_PIXELS, cached: CachedDetections | None = None) -> dict:
     """Recall (at the operating threshold) of objects inside a container, where at least ``min_pixels``
     of them are visible (the camera sees into the box)."""
     lab = data.labels
@@ -179,7 +222,7 @@ def inside_recall(bank, data, min_pixels: int = MIN_EVAL_PIXELS) -> dict:
             if c not in bank.by_name:
                 continue
             if c not in cache:
-                cache[c] = bank.get(c).detect(np.asarray(data.images[i]))
+                cache[c] = cached.detect(i, [c]) if cached is not None else bank.get(c).detect(np.asarray(data.images[i]))
             ok = any(iou(d.box, tuple(lab["box"][r])) >= 0.5 for d in cache[c])
             found += ok
             total += 1
@@ -223,7 +266,31 @@ def evaluate_3d(data, lifter, *, min_pixels: int = 256, limit: int | None = None
     return summarize_errors(errs)
 
 
-def evaluate_3d_detected(bank, data, lifter, *, min_pixels: int = 256, limit: int | None = None) -> dict:
+class CachedDetections:
+    """The bank's detections on the images of a data set, from the cached raw outputs (raw_detections)
+    of its tiny detectors: the same as ``bank.detect`` on the image (the peaks at or above the
+    operating threshold are the raw ones there), without running the networks again."""
+
+    def __init__(self, bank, data) -> None:
+        from .detector import TinyDetector
+
+        self.bank, self.data = bank, data
+        self.raws = {d.name: raw_detections(d, data) for d in bank.detectors if isinstance(d, TinyDetector)}
+
+    def detect(self, i: int, names) -> list[Detection]:
+        h, w = self.data.images.shape[1:3]
+        out: list[Detection] = []
+        for n in names:
+            det = self.bank.get(n)
+            if n in self.raws:
+                out += det.to_detections([r for r in self.raws[n][i] if r[1] >= det.threshold], w, h)
+            else:
+                out += det.detect(np.asarray(self.data.images[i]))
+        return out
+
+
+def evaluate_3d_detected(bank, data, lifter, *, min_pixels: int = 256, limit: int | None = None,
+                         cached: CachedDetections | None = None) -> dict:
     """End to end: each class's detector on the image, matched to the truth at IoU 0.5, then lifted."""
     lab = data.labels
     errs: list[tuple[float, float, str]] = []
@@ -232,7 +299,7 @@ def evaluate_3d_detected(bank, data, lifter, *, min_pixels: int = 256, limit: in
         frame = frame_of(data, i)
         rows = [r for r in data.rows(i) if lab["pixels"][r] >= min_pixels]
         classes = sorted({CLASS_NAMES[int(lab["cls"][r])] for r in rows} & set(bank.names))
-        dets = bank.detect(frame.rgb, classes)
+        dets = cached.detect(i, classes) if cached is not None else bank.detect(frame.rgb, classes)
         obs = lifter.lift(frame, dets)
         for r in rows:
             c = CLASS_NAMES[int(lab["cls"][r])]

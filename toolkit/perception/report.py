@@ -9,7 +9,7 @@ from pathlib import Path
 from ..atomic import write_json_atomic
 from ..classes import CLASS_NAMES
 from .detector import TinyDetector
-from .evaluate import MIN_EVAL_PIXELS, evaluate_2d, evaluate_3d, evaluate_3d_detected, evaluate_route, inside_recall
+from .evaluate import MIN_EVAL_PIXELS, CachedDetections, evaluate_2d, evaluate_3d, evaluate_3d_detected, evaluate_route, inside_recall
 from .lift import Lifter
 
 
@@ -44,7 +44,7 @@ def evaluate_outside(bank, data, *, quiet: bool = False) -> dict:
     """The out-of-generator set (outside.py): per-class AP50, recall and precision at the operating
     point, what the false positives lie on, false positives per frame of the whole bank, and which
     classes with at least TARGET_MIN_COUNT objects miss the recall / precision targets."""
-    two_d = evaluate_2d(bank, data, quiet=quiet)
+    two_d = evaluate_2d(bank, data, quiet=quiet, sizes=False)  # calibrations come from the calibration set
     per_class = _per_class(two_d)
     failing = sorted(c for c, v in per_class.items() if v["count"] >= TARGET_MIN_COUNT and (
         (v["recall"] or 0) < TARGET_RECALL or (v["precision"] or 0) < TARGET_PRECISION))
@@ -61,24 +61,61 @@ def evaluate_outside(bank, data, *, quiet: bool = False) -> dict:
     }
 
 
-def fit_calibrations(bank, data, *, quiet: bool = False) -> dict:
-    """Score calibrations (with size models) of every tiny detector, fitted on ``data`` (data.CALIB:
-    scenes no detector was trained or selected on), as {detector: {class: calibration JSON}}."""
+# Operating thresholds tried on the calibration set, and the recall a higher threshold may give up there
+THRESHOLD_GRID = tuple(round(0.3 + 0.05 * k, 2) for k in range(9))  # 0.3 .. 0.7
+RECALL_GIVE = 0.02
+
+
+def pick_threshold(bank, data, name: str) -> float:
+    """The highest threshold of THRESHOLD_GRID whose recall on ``data`` is within RECALL_GIVE of the
+    recall at the lowest (fewer false positives for the same objects found)."""
+    def recall(t: float) -> float:
+        scores = evaluate_2d(bank, data, detectors=[name], thresholds={name: t}, sizes=False, quiet=True)[name]
+        found = sum(s.recall * s.count for s in scores.values() if s.count)
+        return found / max(1, sum(s.count for s in scores.values()))
+
+    base = recall(THRESHOLD_GRID[0])
+    best = THRESHOLD_GRID[0]
+    for t in THRESHOLD_GRID[1:]:
+        if recall(t) < base - RECALL_GIVE:
+            break
+        best = t
+    return best
+
+
+def fit_operating_points(bank, data, *, quiet: bool = False) -> dict:
+    """On ``data`` (data.CALIB: scenes no detector was trained or selected on): each per-class
+    detector's operating threshold (pick_threshold), then every tiny detector's score calibration
+    (with its size model) at that threshold. Both are set on the bank's detectors (``bank.save()``
+    writes them); returns them as JSON, {"data", "thresholds", "detectors": {name: {class: calibration}}}."""
+    from .calibrate import Calibration
+
+    names = [d.name for d in bank.detectors if isinstance(d, TinyDetector)]
+    thresholds = {}
+    for n in names:
+        det = bank.get(n)
+        if len(det.classes) == 1:  # the multi-class general detector keeps its threshold
+            det.threshold = pick_threshold(bank, data, n)
+        thresholds[n] = det.threshold
     two_d = evaluate_2d(bank, data, quiet=quiet)
+    cals = {n: {c: s.calibration.to_json() for c, s in d.items()} for n, d in two_d.items()}
+    for n, d in cals.items():
+        bank.get(n).calibration = {c: Calibration.from_json(v, f"calibration of {n}/{c}") for c, v in d.items()}
     return {"data": {"name": data.meta["name"], "version": data.version, "images": len(data)},
-            "detectors": {n: {c: s.calibration.to_json() for c, s in d.items()} for n, d in two_d.items()}}
+            "thresholds": thresholds, "detectors": cals}
 
 
-def evaluate_bank(bank, data, *, quiet: bool = False, route: bool = True, outside=None, calib=None) -> dict:
+def evaluate_bank(bank, data, *, quiet: bool = False, route: bool = True, outside=None) -> dict:
     """The generated held-out set ``data`` (AP50, recall, precision, 3D), the out-of-generator set
-    ``outside`` when given, the indoor route, and calibrations fitted on ``calib`` when given."""
-    two_d = evaluate_2d(bank, data, quiet=quiet)
+    ``outside`` when given, and the indoor route, at the bank's operating points."""
+    two_d = evaluate_2d(bank, data, quiet=quiet, sizes=False)  # calibrations come from the calibration set
     per_class = _per_class(two_d)
     scored = [v["ap50"] for v in per_class.values() if v["ap50"] is not None]
     general = {n: {c: {"ap50": _num(s.ap50), "recall": _num(s.recall), "precision": _num(s.precision),
                        "count": s.count} for c, s in d.items()}
                for n, d in two_d.items() if len(d) > 1}
     lifter = Lifter()
+    cached = CachedDetections(bank, data)
     out = {
         "data": {"name": data.meta["name"], "version": data.version, "images": len(data),
                  "min_visible_pixels": MIN_EVAL_PIXELS},
@@ -89,13 +126,11 @@ def evaluate_bank(bank, data, *, quiet: bool = False, route: bool = True, outsid
         "false_positives_per_frame": _num(_bank_false_positives(two_d, len(data))),
         "multi_class": general,
         "centroid_error_truth_boxes": evaluate_3d(data, lifter),
-        "centroid_error_detected": evaluate_3d_detected(bank, data, lifter),
-        "inside_containers": inside_recall(bank, data),
+        "centroid_error_detected": evaluate_3d_detected(bank, data, lifter, cached=cached),
+        "inside_containers": inside_recall(bank, data, cached=cached),
         "indoor_route": evaluate_route(bank) if route else None,
         "outside": evaluate_outside(bank, outside, quiet=quiet) if outside is not None else None,
     }
-    if calib is not None:
-        out["calibration"] = fit_calibrations(bank, calib, quiet=quiet)
     return out
 
 
@@ -151,25 +186,20 @@ def format_table(r: dict) -> str:
                      + (", ".join(t["failing"]) if t["failing"] else "none"))
     cal = r.get("calibration")
     if cal:
-        lines.append(f"calibrations fitted on {cal['data']['name']} ({cal['data']['version']}, {cal['data']['images']} images)")
+        lines.append(f"operating thresholds and calibrations fitted on {cal['data']['name']} ({cal['data']['version']}, "
+                     f"{cal['data']['images']} images): "
+                     + ", ".join(f"{n} {t:.2f}" for n, t in cal["thresholds"].items() if t != THRESHOLD_GRID[0]))
     return "\n".join(lines)
 
 
 def record_metrics(bank, r: dict) -> None:
-    """Write each tiny detector's evaluation into its metadata JSON beside the ONNX file, and its score
-    calibrations (calibrate.py, fitted on the calibration set) into the bank config, where the pipeline
-    reads them."""
+    """Write the bank (with the operating thresholds and calibrations ``fit_operating_points`` set on
+    it, ``r["calibration"]``) and each tiny detector's evaluation into its metadata JSON."""
     from ..errors import PerceptionError
-    from .calibrate import Calibration
 
     cal = r.get("calibration")
     if not cal:
         raise PerceptionError("the evaluation holds no calibrations (fit them on the calibration set) to record")
-    for det in bank.detectors:
-        if not isinstance(det, TinyDetector):
-            continue
-        src = cal["detectors"].get(det.name, {})
-        det.calibration = {c: Calibration.from_json(v, f"calibration of {det.name}/{c}") for c, v in src.items()}
     bank.save()
     for det in bank.detectors:
         if not isinstance(det, TinyDetector):

@@ -38,9 +38,7 @@ GENERAL_CLASSES: tuple[str, ...] = ("ball", "bottle", "mug", "bowl", "banana", "
 
 
 # Detectors of large objects, which can show several separate heat peaks for one object, get box NMS
-# at this IoU in a new bank.yaml (held-out AP50 with / without: barrel 0.955 / 0.939, table 0.957 /
-# 0.953); the others keep the peak test alone (there NMS moved held-out AP50 by 0.003 at most, and on
-# every detector it cost the closed loop one of the 20 generated worlds).
+# at this IoU in a new bank.yaml; the others keep the peak test alone (measurements: docs/perception.md).
 NMS_DETECTORS = ("chair", "table", "barrel")
 NMS_IOU = 0.5
 
@@ -63,16 +61,9 @@ class TrainConfig:
     min_side: float = 8.0
     min_pixels: int = 64
     # Per-detector departures: (name, steps, hard-negative fraction, zoom, min_side, min_pixels[, extras]).
-    # box was trained (and kept) with the first recipe (no zoom, 4 px / 30 px), bottle with 1000 steps.
-    # Every detector under 0.9 held-out AP50 after 500-1200 steps was retrained longer (1400-3000 steps)
-    # on the training set plus its close views of small objects (``close``), with half of its hard
-    # negatives from the classes it fired on in the training images (``confusers``); each was kept
-    # only where its held-out AP50 improved (docs/perception.md).
+    # ``confusers`` are the classes each detector fired on; every recipe was kept only where its
+    # held-out AP50 improved (the history of each: docs/perception.md, "Training history").
     overrides: tuple[tuple, ...] = (
-        # ball: 3,000 steps, 55 % hard negatives (crackers boxes, cans, mugs, apples: it fired on crackers
-        # boxes and cans inside boxes in the closed loop), 40 % positives; was 2,400 steps, crackers only.
-        # chair, apple, banana, laptop, barrel 3,000 and hammer 3,600 steps (were 1,400 to 2,400): AP50 up
-        # 0.01 to 0.06 on the held-out set (ball 0.926 -> 0.955)
         ("ball", 3000, 0.55, 2.0, 8.0, 64, (("close", True), ("positives", 0.4), ("confusers", ("crackers_box", "can", "mug", "apple"))),),
         ("box", 500, 0.3, 1.0, 4.0, 30),
         ("crackers_box", 1400, 0.35, 1.0, 4.0, 30, (("close", True), ("confusers", ("ball", "apple", "bottle"))),),
@@ -80,13 +71,12 @@ class TrainConfig:
         ("mug", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("can", "bottle", "book", "bucket")),
                                            ("small", True), ("width", 2.0)),),
         # table and chair run on the half-resolution image (``input_scale``): full-resolution crops of
-        # 160x120 never showed them whole at the size they have close up (a table 160-320 px wide was
-        # found 29 % of the time; table 0.591 -> 0.957, chair 0.886 -> 0.926 held-out AP50).
+        # 160x120 never showed them whole at the size they have close up.
         ("table", 4500, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("chair", "box")), ("input_scale", 0.5)),),
         ("chair", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("table", "barrel", "backpack")),
                                              ("input_scale", 0.5)),),
-        # apple, banana, mug and hammer: twice the channels (``width`` 2, 2.7x the cost) and the very close
-        # views of ``data.TRAIN_SMALL`` (``small``): apple 0.799 -> 0.901, banana 0.805 -> 0.929
+        # apple, banana, mug and hammer: twice the channels (``width`` 2) and the very close views of
+        # ``data.TRAIN_SMALL`` (``small``): too few learnable instances and too small a net otherwise.
         ("apple", 3000, 0.4, 2.0, 8.0, 64, (("close", True), ("confusers", ("ball", "crackers_box", "banana")),
                                             ("small", True), ("width", 2.0)),),
         ("hammer", 3600, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("banana", "book", "drill")),
@@ -98,7 +88,8 @@ class TrainConfig:
         ("laptop", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("backpack", "chair", "bucket"))),),
         ("backpack", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("laptop", "chair", "barrel"))),),
         ("drill", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("can", "bottle", "ball"))),),
-        ("barrel", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("plant", "chair", "backpack"))),),
+        ("barrel", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("plant", "chair", "backpack")),
+                                              ("dr", True), ("mine", 0.25)),),
     )
 
     def plan(self, name: str, default_steps: int) -> dict:
@@ -494,8 +485,11 @@ def _finetune_one(a) -> TrainResult:
     out_dir = Path(out_dir)
     in_w, in_h = int(round(spec.width * scale)), int(round(spec.height * scale))
     export_onnx(net, out_dir / f"{name}.onnx", height=in_h, width=in_w)
+    from ..integrity import sha256_file
+
     meta = {
         "format": "aptk-detector/1", "name": name, "classes": cls,
+        "sha256": sha256_file(out_dir / f"{name}.onnx"),  # checked on every load (toolkit/integrity.py)
         "architecture": NetSpec(len(cls), width).to_json(),
         "input": {"width": in_w, "height": in_h, "layout": "NCHW RGB float32 in [0, 1]"},
         "training": {"seed": res.seed, "steps": steps, "sampling": plan, "init": "shared 20-class pretraining",
