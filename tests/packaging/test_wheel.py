@@ -109,5 +109,7 @@ def test_aptk_demo_runs_from_the_installed_wheel(installed):
     r = subprocess.run([str(env_dir / "bin" / "aptk"), "demo", "--out", str(elsewhere / "demo"), "--quiet"],
                        capture_output=True, text=True, cwd=elsewhere, env=env, timeout=1200)
     assert r.returncode == 0, (r.stdout[-2000:], r.stderr[-3000:])
-    assert "AP closed loop: 2/2 tasks" in r.stdout and "EP closed loop: 2/2 tasks" in r.stdout
+    for mode in ("AP", "EP"):
+        for clock in ("husky-2019", "measured"):
+            assert f"{mode} closed loop, {clock} clock: 2/2 tasks" in r.stdout, r.stdout[-3000:]
     assert (elsewhere / "demo" / "results.json").is_file() and (elsewhere / "demo" / "demo.rrd").is_file()
