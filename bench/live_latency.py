@@ -173,9 +173,12 @@ def soak_sampler(seconds: float):
         time.sleep(5.0)  # the interpreter and its imports first
         while proc.poll() is None and time.monotonic() - t0 < seconds + 60:
             try:
-                out.append({"t_s": round(time.monotonic() - t0, 1), "rss_mb": round(p.memory_info().rss / 1e6, 1)})
+                rss = p.memory_info().rss
             except psutil.Error:
                 break
+            if rss == 0:  # the process has exited and not been reaped yet
+                break
+            out.append({"t_s": round(time.monotonic() - t0, 1), "rss_mb": round(rss / 1e6, 1)})
             time.sleep(5.0)
         return out
 
