@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import BinaryIO, Iterator
 
 from ..errors import IngestError
-from .ros1 import Damage
+from .ros1 import _FIELD_ERRORS, Damage, _Corrupt, _named_errors  # one damage vocabulary for both readers
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
@@ -299,29 +299,3 @@ class McapFile:
             raise IngestError(f"{self.path}: {what}; pass --salvage to keep what is readable")
         if record:
             self.damage.append(Damage(offset, what, max(0, lost)))
-
-
-_FIELD_ERRORS = (KeyError, IndexError, ValueError, struct.error, UnicodeDecodeError)
-
-
-class _named_errors:
-    """Any damage the record walk did not name itself becomes an IngestError naming the file."""
-
-    def __init__(self, path: Path, salvage: bool) -> None:
-        self.path, self.salvage = path, salvage
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, typ, e, tb):
-        if isinstance(e, (EOFError, _Corrupt, *_FIELD_ERRORS)):
-            where = f" at byte {e.offset}" if isinstance(e, _Corrupt) else ""
-            hint = "the damage cannot be skipped" if self.salvage else "pass --salvage to keep what is readable"
-            raise IngestError(f"{self.path}: the file is damaged{where} ({e!r}); {hint}") from None
-        return False
-
-
-class _Corrupt(Exception):
-    def __init__(self, offset: int, msg: str) -> None:
-        super().__init__(offset, msg)
-        self.offset, self.msg = offset, msg
