@@ -34,7 +34,7 @@ from ..errors import AptkError
 from ..messages import StepResult
 from ..planning.controller import Controller
 from ..planning.executive import Executive
-from ..replay.closed_loop import CONFIRM_TRIES, LOOK_RAD, MAX_LOOKS, _confirmed, _turned_by
+from ..replay.closed_loop import task_step
 from ..replay.metrics import RunMetrics, TaskRecord
 from ..sim.messages_ros import STRING
 from ..sim.record import TOPIC_INSTRUCTION
@@ -97,33 +97,14 @@ class Decision:
 
 
 def decide(pipe, ex: Executive, task: TaskState, res, frame) -> Decision:
-    """The closed loop's task logic after a step (``replay.closed_loop``): the executive's motion; at
-    the goal of a seen target the arm goes only when this frame confirms it, else the robot looks
-    again and after ``CONFIRM_TRIES`` the place is discounted; a hypothesized target looked at for
-    ``MAX_LOOKS`` cycles, or a blocked goal, is given up. ``check`` calls it too, so a recording
-    steps to the same decisions."""
+    """The executive's motion and the closed loop's task rules after a step (``closed_loop.task_step``).
+    ``check`` calls it too, so a recording steps to the same decisions."""
     top = pipe.top_world()
     robot = res.robot_pose or frame.base_pose
     motion = ex.act(robot, res.behavior, top.objects if top else ())
-    cmds = list(motion.commands)
-    status: str = motion.status
-    arm = False
-    if motion.status == "arrived" and res.behavior is not None and not _confirmed(res, frame, robot, pipe.best):
-        task.unconfirmed += 1
-        if task.unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
-            pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2])
-            task.unconfirmed = 0
-        turned = robot.yaw + _turned_by(motion)
-        cmds += ex.controller.turn(turned, turned + LOOK_RAD[task.unconfirmed % 3])
-        status = "confirming"
-    elif motion.status == "arrived" and res.behavior is not None:
-        arm = True
-    if not arm and res.behavior is not None and ((motion.status == "looking" and ex.looks >= MAX_LOOKS) or motion.status == "blocked"):
-        if pipe.best is not None:
-            vp = robot.translation[:2] if motion.status == "looking" else res.behavior.goal[:2]
-            pipe.mark_looked(pipe.best.target.position[:2], vp)
-        ex.reset_target()
-    return Decision(tuple(cmds), status, arm, tuple(motion.path))
+    ts = task_step(pipe, ex, res, frame, robot, motion, task.unconfirmed)
+    task.unconfirmed = ts.unconfirmed
+    return Decision(tuple(ts.motion.commands), str(ts.motion.status), ts.arm, tuple(motion.path))
 
 
 class PipelineNode:

@@ -161,6 +161,50 @@ def _confirmed(res: StepResult, frame: Frame, robot: Transform, best) -> bool:
     return False
 
 
+@dataclass(frozen=True)
+class TaskStep:
+    """What the task rules make of one step's motion (``task_step``)."""
+
+    motion: Motion  # the executive's, with the look-again turn added while confirming
+    unconfirmed: int  # arrivals at the current seen target that no frame confirmed
+    arm: bool  # arrived at a target this frame confirms: the arm goes
+    warnings: tuple[str, ...] = ()
+
+
+def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transform, motion: Motion,
+              unconfirmed: int) -> TaskStep:
+    """The task rules after a step, shared by the closed loop and the live node: at the goal of a seen
+    target the arm goes only when this frame confirms it, else the robot looks again and after
+    ``CONFIRM_TRIES`` the place is discounted; a hypothesized target looked at for ``MAX_LOOKS`` cycles,
+    or a blocked goal, is given up (its place discounted)."""
+    arrived = motion.status is MotionStatus.ARRIVED and res.behavior is not None
+    if arrived and _confirmed(res, frame, robot, pipe.best):
+        return TaskStep(motion, unconfirmed, True)
+    warnings: list[str] = []
+    if arrived:
+        unconfirmed += 1
+        if unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
+            pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2])
+            unconfirmed = 0
+            t = pipe.best.target
+            warnings.append(f"{t.class_name} at ({t.position[0]:.1f}, {t.position[1]:.1f}) not confirmed from its goal")
+        yaw = robot.yaw + _turned_by(motion)
+        turn = ex.controller.turn(yaw, yaw + LOOK_RAD[unconfirmed % 3])
+        motion = replace(motion, status=MotionStatus.CONFIRMING, commands=motion.commands + tuple(turn))
+    if res.behavior is not None and ((motion.status is MotionStatus.LOOKING and ex.looks >= MAX_LOOKS)
+                                     or motion.status is MotionStatus.BLOCKED):
+        cand = pipe.best
+        if cand is not None:
+            goal = res.behavior.goal
+            vp = robot.translation[:2] if motion.status is MotionStatus.LOOKING or goal is None else goal[:2]
+            pipe.mark_looked(cand.target.position[:2], vp)
+            t = cand.target
+            warnings.append(f"looked at {t.class_name}? at ({t.position[0]:.1f}, {t.position[1]:.1f}) for {ex.looks} "
+                            "cycles: not there")
+        ex.reset_target()
+    return TaskStep(motion, unconfirmed, False, tuple(warnings))
+
+
 class _Episode:
     """One run of the protocol: the simulator, the pipeline, the executive and the clock together."""
 
@@ -238,46 +282,18 @@ class _Episode:
                 self._count_switch(res)
                 self.wait(compute)
                 advance(1, status=str(motion.status))
-                arrived = motion.status is MotionStatus.ARRIVED and res.behavior is not None
-                if arrived and not _confirmed(res, frame, robot, self.pipe.best):
-                    unconfirmed, motion = self.look_again(unconfirmed, motion, robot)
-                elif arrived:
+                ts = task_step(self.pipe, self.ex, res, frame, robot, motion, unconfirmed)
+                for w in ts.warnings:
+                    self.log(w, "WARN")
+                if ts.arm:
                     self.grade_arrival(k, task, rec, res, motion, robot)
                     self.cycles.append(CycleRecord(k, compute, 0.0, tuple(res.detectors)))
                     return rec
-                if res.behavior is not None and ((motion.status is MotionStatus.LOOKING and self.ex.looks >= MAX_LOOKS)
-                                                 or motion.status is MotionStatus.BLOCKED):
-                    self.give_up_target(res, motion, robot)
+                motion, unconfirmed = ts.motion, ts.unconfirmed
                 self.cycles.append(CycleRecord(k, compute, self.drive(motion.commands), tuple(res.detectors)))
         rec.success = False  # ran out of cycles
         self.log(f"task {k + 1} FAILED: no target reached in {cfg.max_cycles} cycles", "WARN")
         return rec
-
-    def look_again(self, unconfirmed: int, motion: Motion, robot: Transform) -> tuple[int, Motion]:
-        """At the goal of a seen target that this frame does not show: look again before the arm goes;
-        after ``CONFIRM_TRIES`` tries the place is discounted and the search goes on."""
-        pipe = self.pipe
-        unconfirmed += 1
-        if unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
-            pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2])
-            unconfirmed = 0
-            t = pipe.best.target
-            self.log(f"{t.class_name} at ({t.position[0]:.1f}, {t.position[1]:.1f}) not confirmed from its goal", "WARN")
-        yaw = robot.yaw + _turned_by(motion)
-        turn = self.ex.controller.turn(yaw, yaw + LOOK_RAD[unconfirmed % 3])
-        return unconfirmed, replace(motion, status=MotionStatus.CONFIRMING, commands=motion.commands + tuple(turn))
-
-    def give_up_target(self, res: StepResult, motion: Motion, robot: Transform) -> None:
-        """Looked long enough at a hypothesized target, or blocked on the way: discount the place."""
-        cand = self.pipe.best
-        if cand is not None and res.behavior is not None:
-            goal = res.behavior.goal
-            vp = robot.translation[:2] if motion.status is MotionStatus.LOOKING or goal is None else goal[:2]
-            self.pipe.mark_looked(cand.target.position[:2], vp)
-            t = cand.target
-            self.log(f"looked at {t.class_name}? at ({t.position[0]:.1f}, {t.position[1]:.1f}) for {self.ex.looks} cycles: "
-                     "not there", "WARN")
-        self.ex.reset_target()
 
     def grade_arrival(self, k: int, task, rec: TaskRecord, res: StepResult, motion: Motion, robot: Transform) -> None:
         """The task ends here: where the mapped target truly is, the arm model and the grasp check."""
