@@ -87,10 +87,11 @@ def _ws(args):
 
 
 def _serve(args) -> int:
-    from .server import serve
+    from .server import check_bind, serve
     from .users import has_users
 
     ws = _ws(args)
+    check_bind(ws, args.host)  # before announcing an address it would refuse
     if not has_users(ws):
         print("note: no users yet; add one with `aptk annotate user add NAME` to sign in", file=sys.stderr)
     print(f"aptk annotate: http://{args.host}:{args.port}/  (corpus {ws.root})", file=sys.stderr)

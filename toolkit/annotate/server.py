@@ -325,14 +325,19 @@ def allowed_hosts_for(host: str, port: int) -> set[str] | None:
     return None
 
 
-def serve(ws: Workspace, *, host: str = "127.0.0.1", port: int = 8765, model_dir: Path | None = None, double_share: float = 0.10) -> None:
-    import uvicorn
-
+def check_bind(ws: Workspace, host: str) -> None:
+    """Only loopback may be served to a workspace without users (nobody could sign in, anyone could read)."""
     from .users import has_users
 
     if host not in LOOPBACK and not has_users(ws):
         raise AnnotateError(f"refusing to bind {host}: no users with tokens in {ws.meta / 'users.json'}; "
                             "add one with `aptk annotate user add NAME` (or bind 127.0.0.1)")
+
+
+def serve(ws: Workspace, *, host: str = "127.0.0.1", port: int = 8765, model_dir: Path | None = None, double_share: float = 0.10) -> None:
+    import uvicorn
+
+    check_bind(ws, host)
     app = create_app(ws, model_dir, allowed_hosts=allowed_hosts_for(host, port), double_share=double_share)
     st: App = app.app.state.annotate  # type: ignore[attr-defined]
 
