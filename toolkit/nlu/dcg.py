@@ -119,12 +119,40 @@ def top_sets(cands: list[Symbol], probs: np.ndarray, k: int) -> list[tuple[Groun
     return out
 
 
+class Rows:
+    """A phrase's candidate feature rows (binary): ``base``, a world's rows shared by every phrase over it
+    (the first ``base.shape[0]`` candidates), plus ``own``, the entries this phrase switches on (and whole
+    rows for candidates beyond the base). Both scipy CSR; their columns never overlap."""
+
+    __slots__ = ("base", "own")
+
+    def __init__(self, base, own) -> None:
+        self.base = base
+        self.own = own
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.own.shape
+
+    def __matmul__(self, u: np.ndarray) -> np.ndarray:
+        z = np.asarray(self.own @ u, dtype=np.float64)
+        if self.base is not None and self.base.shape[0]:
+            z[: self.base.shape[0]] += self.base @ u
+        return z
+
+    def toarray(self) -> np.ndarray:
+        d = self.own.toarray()
+        if self.base is not None:
+            d[: self.base.shape[0]] += self.base.toarray()
+        return d
+
+
 # ---- training ----------------------------------------------------------------------------------
 
 @dataclass
 class TrainingSet:
     phrase_feats: list[list[str]]  # per phrase instance
-    rows: list  # per phrase instance: (n_candidates, S) symbol features, a scipy CSR matrix
+    rows: list[Rows]  # per phrase instance: its candidates' symbol features
     labels: list[np.ndarray]  # per phrase instance: (n_candidates,) 0/1
     weights: list[float] = field(default_factory=list)
     missing: int = 0  # gold symbols the space did not propose (a coverage check)
@@ -151,11 +179,11 @@ def scrape(space: SymbolSpace, items: Sequence[tuple[Phrase, dict[str, Grounding
         for path, p in tree.postorder():
             children = [(tree.at(k), gold.get(k, frozenset())) for k in p.child_paths(path)]
             cands, U = space.candidates(p, children, ctx)
+            if not isinstance(U, Rows):  # kept sparse: a phrase has many candidates with a few features each
+                U = Rows(None, csr_matrix(np.asarray(U, dtype=np.float64)))
             truth = gold.get(path, frozenset())
             ts.missing += len(truth - set(cands))
             feats = phrase_features(p)
-            # kept sparse: a phrase has hundreds of candidates with a few features each
-            U = csr_matrix(np.asarray(U, dtype=np.float32))
             y = np.array([c in truth for c in cands], dtype=np.float64)
             ts.phrase_feats.append(feats)
             ts.rows.append(U)
@@ -171,8 +199,6 @@ def scrape(space: SymbolSpace, items: Sequence[tuple[Phrase, dict[str, Grounding
 
 def fit(space: SymbolSpace, ts: TrainingSet, *, l2: float = 0.1, max_iter: int = 300) -> tuple[LogLinearModel, dict]:
     """Maximum likelihood with an L2 penalty by L-BFGS over the product-form weights."""
-    from scipy.sparse import csr_matrix, vstack
-
     vocab = sorted({f for fs in ts.phrase_feats for f in fs})
     pidx = {f: i for i, f in enumerate(vocab)}
     S = len(space.feature_names())
@@ -181,7 +207,8 @@ def fit(space: SymbolSpace, ts: TrainingSet, *, l2: float = 0.1, max_iter: int =
     keep: list[int] = []
     weight: list[float] = []
     for i, (fs, U, y) in enumerate(zip(ts.phrase_feats, ts.rows, ts.labels)):
-        key = (tuple(sorted(fs)), U.shape, U.indptr.tobytes(), U.indices.tobytes(), U.data.tobytes(), y.tobytes())
+        o = U.own
+        key = (tuple(sorted(fs)), id(U.base) if U.base is not None else None, o.shape, o.indptr.tobytes(), o.indices.tobytes(), o.data.tobytes(), y.tobytes())
         j = groups.get(key)
         wi = ts.weights[i] if ts.weights else 1.0
         if j is None:
@@ -190,67 +217,166 @@ def fit(space: SymbolSpace, ts: TrainingSet, *, l2: float = 0.1, max_iter: int =
             weight.append(wi)
         else:
             weight[j] += wi
-    nph = len(keep)
-    ind_r, ind_c = [], []
-    for r, i in enumerate(keep):
-        for f in set(ts.phrase_feats[i]):
-            ind_r.append(r)
-            ind_c.append(pidx[f])
-    Phi = csr_matrix((np.ones(len(ind_r)), (ind_r, ind_c)), shape=(nph, len(vocab)))
-    U_all = [ts.rows[i] for i in keep]
-    sizes = np.array([u.shape[0] for u in U_all])
-    ph_of_row = np.repeat(np.arange(nph), sizes)
-    U_cat = vstack(U_all, format="csr") if U_all else csr_matrix((0, S), dtype=np.float32)
-    U_cat.sum_duplicates()
-    coo = U_cat.tocoo()
-    nz = coo.data != 0
-    rr, cc = coo.row[nz].astype(np.int64), coo.col[nz].astype(np.int64)
-    vals = coo.data[nz].astype(np.float64)
-    y = np.concatenate([ts.labels[i] for i in keep]) if keep else np.zeros(0)
-    w_row = np.repeat(np.asarray(weight), sizes)
-    nrows = len(y)
-    P = len(vocab)
-
-    W, res_nit, res_fun = _lbfgs(Phi, ph_of_row[rr], rr, cc, vals, y, w_row, nph, nrows, P, S, l2, max_iter)
+    data = _Objective.build([ts.phrase_feats[i] for i in keep], [ts.rows[i] for i in keep], [ts.labels[i] for i in keep],
+                            weight, pidx, S, l2)
+    W, res_nit, res_fun = _lbfgs(data, len(vocab), S, max_iter)
     info = {
-        "phrase_instances": len(ts.phrase_feats), "unique_phrase_instances": nph, "examples": int(nrows),
-        "phrase_features": P, "symbol_features": S, "iterations": int(res_nit), "loss": float(res_fun),
+        "phrase_instances": len(ts.phrase_feats), "unique_phrase_instances": len(keep), "examples": data.examples,
+        "phrase_features": len(vocab), "symbol_features": S, "iterations": int(res_nit), "loss": float(res_fun),
         "l2": l2, "uncovered_gold_symbols": ts.missing,
     }
     return LogLinearModel(space, vocab, W), info
 
 
-def _lbfgs(Phi, ph_nz, rr, cc, vals, y, w_row, nph, nrows, P, S, l2, max_iter) -> tuple[np.ndarray, int, float]:
-    """Minimize the weighted logistic loss + L2 with torch's L-BFGS (strong Wolfe line search) on one
-    thread: at this size, BLAS threads on a shared machine only slow each other down."""
+def _softplus(z: np.ndarray) -> np.ndarray:
+    return np.maximum(z, 0.0) + np.log1p(np.exp(-np.abs(z)))
+
+
+class _Objective:
+    """The weighted logistic loss + L2 over every (phrase instance, candidate) and its gradient, laid
+    out so that no row is built per instance and candidate where phrases share a world's base rows.
+
+    An instance's score for candidate r is ``U[r] . V[m]`` with ``V = Phi @ W`` (``m``: its phrase
+    features, deduplicated). Base rows contribute ``Zb = base @ V[m].T`` once per (world, phrase
+    features) pair; a base row the instance adds nothing to is exactly that score, so all such rows of
+    all instances collapse onto ``Zb`` with summed weights ("plain"). The other rows ("rich": the
+    instance's own entries, composed candidates, spaces without shared bases) are summed per entry."""
+
+    @classmethod
+    def build(cls, feats, rows: list[Rows], labels, weights, pidx: dict[str, int], S: int, l2: float) -> "_Objective":
+        from scipy.sparse import csr_matrix
+
+        self = cls()
+        self.S, self.l2 = S, l2
+        phis: dict[tuple, int] = {}
+        inst_m = [phis.setdefault(tuple(sorted({pidx[f] for f in fs})), len(phis)) for fs in feats]
+        pr = [m for key, m in phis.items() for _ in key]
+        pc = [c for key in phis for c in key]
+        self.Phi = csr_matrix((np.ones(len(pc)), (pr, pc)), shape=(len(phis), len(pidx)))
+        self.PhiT = self.Phi.T.tocsr()
+        self.M = len(phis)
+        bases: dict[int, int] = {}
+        self.bases: list = []
+        for U in rows:
+            if U.base is not None and id(U.base) not in bases:
+                bases[id(U.base)] = len(self.bases)
+                self.bases.append(U.base)
+        used: list[set[int]] = [set() for _ in self.bases]
+        for U, m in zip(rows, inst_m):
+            if U.base is not None:
+                used[bases[id(U.base)]].add(m)
+        self.base_m = [np.array(sorted(u), dtype=np.int64) for u in used]
+        col_of = [{m: j for j, m in enumerate(ms)} for ms in self.base_m]
+        sizes = [b.shape[0] * len(ms) for b, ms in zip(self.bases, self.base_m)]
+        self.zb_off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        nzb = int(self.zb_off[-1])
+        wt = np.zeros(nzb)
+        wp = np.zeros(nzb)
+        rb_g, rb_f, own_g, own_f, own_v, rich_y, rich_w = [], [], [], [], [], [], []
+        R = 0
+        examples = 0
+        for U, y, w, m in zip(rows, labels, weights, inst_m):
+            n = U.shape[0]
+            examples += n
+            counts = np.diff(U.own.indptr)
+            nb = 0
+            if U.base is not None:
+                b = bases[id(U.base)]
+                nb = U.base.shape[0]
+                flat = self.zb_off[b] + np.arange(nb) * len(self.base_m[b]) + col_of[b][m]
+                plain = counts[:nb] == 0
+                wt[flat[plain]] += w  # one instance's rows are distinct entries
+                wp[flat[plain]] += w * y[:nb][plain]
+            rich = np.flatnonzero((counts > 0) | (np.arange(n) >= nb))
+            g = np.full(n, -1, dtype=np.int64)
+            g[rich] = R + np.arange(len(rich))
+            if nb:
+                rb = rich[rich < nb]
+                rb_g.append(g[rb])
+                rb_f.append(flat[rb])
+            r_of = np.repeat(np.arange(n), counts)
+            own_g.append(g[r_of])
+            own_f.append(m * S + U.own.indices.astype(np.int64))
+            own_v.append(U.own.data.astype(np.float64))
+            rich_y.append(y[rich])
+            rich_w.append(np.full(len(rich), w))
+            R += len(rich)
+
+        def cat(parts, dtype):
+            return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
+
+        self.wt, self.wp = wt, wp
+        self.rb_g, self.rb_f = cat(rb_g, np.int64), cat(rb_f, np.int64)
+        self.own_g, self.own_f, self.own_v = cat(own_g, np.int64), cat(own_f, np.int64), cat(own_v, np.float64)
+        self.y, self.w = cat(rich_y, np.float64), cat(rich_w, np.float64)
+        if len(self.own_v) and np.all(self.own_v == 1.0):
+            self.own_v = None  # binary features (the generic space's): no products needed
+        idx = np.int32 if max(R, self.M * S, nzb) < 2**31 else np.int64
+        self.rb_g, self.rb_f, self.own_g, self.own_f = (a.astype(idx) for a in (self.rb_g, self.rb_f, self.own_g, self.own_f))
+        self.R = R
+        self.examples = examples
+        self.basesT = [b.T.tocsr() for b in self.bases]
+        # the weights that can move: a phrase feature and a symbol feature that occur together in some
+        # row (every other weight's gradient is its L2 term alone, so it stays at its start, zero)
+        cooc = np.bincount(self.own_f, minlength=self.M * S).reshape(self.M, S).astype(np.float64)
+        for b, bT in enumerate(self.basesT):
+            cooc[self.base_m[b]] += np.asarray(bT.sum(axis=1)).ravel()
+        self.support = np.flatnonzero(np.asarray(self.PhiT @ cooc).ravel() > 0)
+        return self
+
+    def __call__(self, W: np.ndarray) -> tuple[float, np.ndarray]:
+        S, M = self.S, self.M
+        V = np.asarray(self.Phi @ W)
+        Zb = np.empty(int(self.zb_off[-1]))
+        for b, base in enumerate(self.bases):
+            ms = self.base_m[b]
+            Zb[self.zb_off[b]:self.zb_off[b + 1]] = np.asarray(base @ V[ms].T).ravel()
+        vals = V.ravel()[self.own_f]
+        z = np.bincount(self.own_g, weights=vals if self.own_v is None else vals * self.own_v, minlength=self.R)
+        if len(self.rb_g):
+            z[self.rb_g] += Zb[self.rb_f]
+        loss = float((self.wt * _softplus(Zb) - self.wp * Zb).sum() + (self.w * (_softplus(z) - self.y * z)).sum())
+        loss += 0.5 * self.l2 * float((W * W).sum())
+        dz = self.w * (_sigmoid(z) - self.y)
+        dZb = self.wt * _sigmoid(Zb) - self.wp
+        if len(self.rb_g):
+            dZb += np.bincount(self.rb_f, weights=dz[self.rb_g], minlength=len(Zb))
+        dzo = dz[self.own_g]
+        dV = np.bincount(self.own_f, weights=dzo if self.own_v is None else dzo * self.own_v, minlength=M * S).reshape(M, S)
+        for b, bT in enumerate(self.basesT):
+            ms = self.base_m[b]
+            dV[ms] += np.asarray(bT @ dZb[self.zb_off[b]:self.zb_off[b + 1]].reshape(-1, len(ms))).T
+        grad = np.asarray(self.PhiT @ dV) + self.l2 * W
+        return loss, grad
+
+
+def _lbfgs(objective: _Objective, P: int, S: int, max_iter: int) -> tuple[np.ndarray, int, float]:
+    """Minimize the objective with torch's L-BFGS (strong Wolfe line search), the loss and its gradient
+    computed by ``objective`` in numpy; one thread: at this size, BLAS threads on a shared machine only
+    slow each other down."""
     import torch
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
+    supp = objective.support
+    dense = np.zeros(P * S)
     try:
-        Phi_t = torch.from_numpy(Phi.toarray())
-        flat = torch.from_numpy(ph_nz * S + cc)
-        rows = torch.from_numpy(rr)
-        v = torch.from_numpy(vals)
-        yt = torch.from_numpy(y)
-        wt = torch.from_numpy(w_row)
-        W = torch.zeros((P, S), dtype=torch.float64, requires_grad=True)
+        W = torch.zeros(len(supp), dtype=torch.float64)
         opt = torch.optim.LBFGS([W], lr=1.0, max_iter=max_iter, history_size=20, tolerance_grad=1e-6,
                                 tolerance_change=1e-7, line_search_fn="strong_wolfe")
         state = {"loss": 0.0}
 
         def closure():
-            opt.zero_grad()
-            V = (Phi_t @ W).reshape(-1)
-            z = torch.zeros(nrows, dtype=torch.float64).index_add_(0, rows, v * V[flat])
-            loss = (wt * (torch.nn.functional.softplus(z) - yt * z)).sum() + 0.5 * l2 * (W * W).sum()
-            loss.backward()
-            state["loss"] = float(loss.detach())
+            dense[supp] = W.numpy()
+            loss, grad = objective(dense.reshape(P, S))
+            W.grad = torch.from_numpy(np.ascontiguousarray(grad.ravel()[supp]))
+            state["loss"] = loss
             return loss
 
         opt.step(closure)
         nit = opt.state[opt.param_groups[0]["params"][0]].get("n_iter", 0)
-        return W.detach().numpy().copy(), int(nit), state["loss"]
+        dense[supp] = W.numpy()
+        return dense.reshape(P, S), int(nit), state["loss"]
     finally:
         torch.set_num_threads(threads)
 

@@ -13,11 +13,13 @@ its children ground to (a small categorical domain in full where no child names 
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from .corpus import Entry
+from .dcg import Rows
 from .symbols import Symbol
 from .tree import Phrase
 
@@ -26,12 +28,14 @@ MAX_SIZE = 12
 PLACES = ("x_min", "x_max", "x_mid", "y_min", "y_max", "y_mid")  # group sizes above this share one feature
 WORLD_CAP = 400  # a kind with more candidates over a whole world is composed from the children
 SMALL_CAT = 24  # a categorical domain this small is enumerated in full when composing
+EXTRA_CACHE = 4096  # composed candidate lists kept per world
 NOT_APPLICABLE = {"na"}  # h2sl's "not applicable" value: shared by unrelated roles, so no evidence of one domain
 
 
 class GenericContext:
     def __init__(self, objects: Sequence[dict]) -> None:
         self.ids = [str(o["id"]) for o in objects]
+        self.oid_index = {o: j for j, o in enumerate(self.ids)}
         self.type = {str(o["id"]): str(o.get("type", "")) for o in objects}
         pos = {str(o["id"]): np.asarray(o.get("position", (0.0, 0.0, 0.0)), float)[:3] for o in objects}
         robots = [i for i in self.ids if self.type[i] == "robot"]
@@ -97,7 +101,7 @@ class GenericSpace:
         self.col = {f: i for i, f in enumerate(self.names)}
         self.frozen = bool(self.names)
         self._contexts: dict[tuple, GenericContext] = {}
-        self._place_words = set(self._words_of_place())
+        self._vocabulary_changed()
 
     # roles: "obj" (an object id of the world), "type" (an object type) or ("cat", [values])
     def learn(self, entries: Sequence[Entry]) -> None:
@@ -148,7 +152,16 @@ class GenericSpace:
         self.col = {f: i for i, f in enumerate(self.names)}
         self.frozen = True
         self._contexts = {}
+        self._vocabulary_changed()
+
+    def _vocabulary_changed(self) -> None:
         self._place_words = set(self._words_of_place())
+        # an object role's phrase-dependent features, by suffix of "<kind>:<role>:"
+        self._obj_suffixes = ["member_of_child_group", "in_sized_group"]
+        self._obj_suffixes += [f"{f}={q}" for f in ("in_child_group", "in_sized_group") for q in PLACES]
+        self._obj_suffixes += [f"{f}={q}:with={v}" for f in ("in_child_group", "in_sized_group") for q in PLACES for v in self._words_of_place()]
+        self._obj_index = {x: i for i, x in enumerate(self._obj_suffixes)}
+        self._pre_cols: dict[str, np.ndarray] = {}
 
     def _feature_vocabulary(self, types: list[str]) -> list[str]:
         names = ["bias", "in_child"]
@@ -267,189 +280,287 @@ class GenericSpace:
                     out.append(sym)
         return out
 
-    def _prepare(self, ctx: GenericContext) -> dict:
+    def _prepare(self, ctx: GenericContext) -> "Prepared":
         """Everything about a world's candidates that does not depend on the phrase: computed once."""
         prep = ctx.prepared.get(id(self))
         if prep is None:
             prep = ctx.prepared[id(self)] = self._build(self._symbols(ctx), ctx)
         return prep
 
-    def _build(self, cands: list[Symbol], ctx: GenericContext) -> dict:
+    def _prepare_extra(self, extra: list[Symbol], ctx: GenericContext) -> "Prepared":
+        """The composed candidates of a phrase; phrases whose children ground alike share them."""
+        key = (id(self), tuple(extra))
+        prep = ctx.prepared.get(key)
+        if prep is None:
+            if len(ctx.prepared) > EXTRA_CACHE:  # a long-lived grounder meets ever new children
+                ctx.prepared = {k: v for k, v in ctx.prepared.items() if k == id(self)}
+            prep = ctx.prepared[key] = self._build(extra, ctx)
+        return prep
+
+    def _object_columns(self, pre: str) -> np.ndarray:
+        """The columns of an object role's phrase-dependent features, in ``_OBJ_SUFFIXES`` order."""
+        cols = self._pre_cols.get(pre)
+        if cols is None:
+            cols = self._pre_cols[pre] = np.array([self.col[f"{pre}:{s}"] for s in self._obj_suffixes], dtype=np.int64)
+        return cols
+
+    def _build(self, cands: list[Symbol], ctx: GenericContext) -> "Prepared":
+        """Each candidate's own feature columns (its row of the world's base matrix) and the tables that
+        turn a phrase's words and children into column indices without visiting every candidate."""
         col = self.col
-        n, S = len(cands), len(self.names)
-        U0 = np.zeros((n, S), dtype=np.float32)
+        S = len(self.names)
+        place_words = self._words_of_place()
+        oid_index = ctx.oid_index
+        base_r: list[int] = []
+        base_c: list[int] = []
         by_value: dict[str, list] = {}  # value -> [(cand, col_a, col_b)] for "names a child's object/value"
         by_word: dict[str, list] = {}  # word -> [(cand, col_word, col_yield)]
         by_arg: dict[str, list] = {}  # value -> cands having it among their arguments (or group members)
         child_object: dict[str, list] = {}
-        members: list[tuple[int, int, int, frozenset]] = []  # (cand, col exact, col some, member ids)
-        objects: list[tuple[int, str, str]] = []  # (cand, object id, column prefix) of object roles
         sized: dict[str, list] = {}  # a group size as a value -> [(cand, col)]
-        within: list[tuple[int, int, frozenset]] = []  # (cand, col, member ids)
-        groups_of: list[tuple[int, str, str]] = []  # (cand, group, column prefix) of object-set roles
-        kind_in_child = np.zeros(n, dtype=np.int64)
-        contains_col = {k2: np.zeros(n, dtype=np.int64) for k2 in self.kinds}
+        obj_rows: list[tuple[int, int, int]] = []  # (cand, object index, role prefix index) of object roles
+        pres: list[str] = []
+        grp_rows: list[tuple[int, int, int, int]] = []  # (cand, col exact, col some, col within) of object-set roles
+        grp_members: list[list[int]] = []
+        grp_size: list[int] = []
+        place_with: dict[str, list] = {v: [] for v in place_words}  # said value -> [(cand, col)]
+        kind_in_child = np.zeros(len(cands), dtype=np.int64)
+        contains_col = {k2: np.zeros(len(cands), dtype=np.int64) for k2 in self.kinds}
         for ci, s in enumerate(cands):
             k = s[0]
             fs = ["bias", f"kind={k}"]
             held = set(s[1:])
             for i, (a, r) in enumerate(zip(s[1:], self.kinds[k])):
+                pre = f"{k}:{i}"
                 if r == "obj":
                     t = ctx.type.get(a, "")
-                    fs += [f"{k}:{i}:type={t}", f"{k}:{i}:rank={min(ctx.rank.get(a, MAX_RANK), MAX_RANK)}",
-                           f"{k}:{i}:rrank={min(ctx.rrank.get(a, MAX_RANK), MAX_RANK)}"]
+                    fs += [f"{pre}:type={t}", f"{pre}:rank={min(ctx.rank.get(a, MAX_RANK), MAX_RANK)}",
+                           f"{pre}:rrank={min(ctx.rrank.get(a, MAX_RANK), MAX_RANK)}"]
                     if ctx.count.get(t, 0) == 1:
-                        fs.append(f"{k}:{i}:unique_type")
-                    fs += [f"{k}:{i}:place={q}" for q in ctx.place.get(a, ())]
-                    objects.append((ci, a, f"{k}:{i}"))
-                    child_object.setdefault(a, []).append((ci, col[f"{k}:{i}:child_object"]))
-                    by_value.setdefault(a, []).append((ci, col[f"{k}:{i}:in_child_symbol"], -1))
-                    by_word.setdefault(t, []).append((ci, col[f"{k}:{i}:type_word"], col[f"{k}:{i}:type_in_yield"]))
+                        fs.append(f"{pre}:unique_type")
+                    fs += [f"{pre}:place={q}" for q in ctx.place.get(a, ())]
+                    if pre not in pres:
+                        pres.append(pre)
+                    if a in oid_index:
+                        obj_rows.append((ci, oid_index[a], pres.index(pre)))
+                    for q in ctx.place.get(a, ()):
+                        for v in place_words:
+                            place_with[v].append((ci, col[f"{pre}:place={q}:with={v}"]))
+                    child_object.setdefault(a, []).append((ci, col[f"{pre}:child_object"]))
+                    by_value.setdefault(a, []).append((ci, col[f"{pre}:in_child_symbol"], -1))
+                    by_word.setdefault(t, []).append((ci, col[f"{pre}:type_word"], col[f"{pre}:type_in_yield"]))
                 elif r == "objs":
                     ids = a.split("+")
                     t, arranged, size = ctx.groups.get(a, (None, "other", len(ids)))
                     if t is None:
                         ts = {ctx.type.get(x, "") for x in ids}
                         t = ts.pop() if len(ts) == 1 else "mixed"
-                    fs += [f"{k}:{i}:type={t}", f"{k}:{i}:size={min(size, MAX_SIZE)}", f"{k}:{i}:arranged={arranged}"]
-                    fs += [f"{k}:{i}:place={q}" for q in ctx.group_place.get(a, ())]
-                    sized.setdefault(str(size), []).append((ci, col[f"{k}:{i}:size_is_child_value"]))
-                    within.append((ci, col[f"{k}:{i}:within_child_group"], frozenset(ids)))
-                    groups_of.append((ci, a, f"{k}:{i}"))
-                    by_value.setdefault(a, []).append((ci, col[f"{k}:{i}:in_child_symbol"], -1))
-                    by_word.setdefault(t, []).append((ci, col[f"{k}:{i}:type_word"], col[f"{k}:{i}:type_in_yield"]))
-                    members.append((ci, col[f"{k}:{i}:child_objects"], col[f"{k}:{i}:has_child_object"], frozenset(ids)))
-                    held |= set(ids)
+                    fs += [f"{pre}:type={t}", f"{pre}:size={min(size, MAX_SIZE)}", f"{pre}:arranged={arranged}"]
+                    fs += [f"{pre}:place={q}" for q in ctx.group_place.get(a, ())]
+                    for q in ctx.group_place.get(a, ()):
+                        for v in place_words:
+                            place_with[v].append((ci, col[f"{pre}:place={q}:with={v}"]))
+                    sized.setdefault(str(size), []).append((ci, col[f"{pre}:size_is_child_value"]))
+                    grp_rows.append((ci, col[f"{pre}:child_objects"], col[f"{pre}:has_child_object"], col[f"{pre}:within_child_group"]))
+                    members = set(ids)
+                    grp_members.append(sorted(oid_index[x] for x in members if x in oid_index))
+                    grp_size.append(len(members))
+                    by_value.setdefault(a, []).append((ci, col[f"{pre}:in_child_symbol"], -1))
+                    by_word.setdefault(t, []).append((ci, col[f"{pre}:type_word"], col[f"{pre}:type_in_yield"]))
+                    held |= members
                 else:
-                    fs.append(f"{k}:{i}={a}")
-                    by_value.setdefault(a, []).append((ci, col[f"{k}:{i}:val_in_child"], col.get(f"{k}:{i}={a}:in_child", -1)))
-                    by_word.setdefault(a, []).append((ci, col[f"{k}:{i}:val_word"], col[f"{k}:{i}:val_in_yield"]))
+                    fs.append(f"{pre}={a}")
+                    by_value.setdefault(a, []).append((ci, col[f"{pre}:val_in_child"], col.get(f"{pre}={a}:in_child", -1)))
+                    by_word.setdefault(a, []).append((ci, col[f"{pre}:val_word"], col[f"{pre}:val_in_yield"]))
             for a in held:
                 by_arg.setdefault(a, []).append(ci)
-            U0[ci, [col[f] for f in fs if f in col]] = 1
+            cs = sorted({col[f] for f in fs if f in col})
+            base_r += [ci] * len(cs)
+            base_c += cs
             kind_in_child[ci] = col[f"{k}:in_child"]
             for k2 in self.kinds:
                 contains_col[k2][ci] = col[f"{k}:contains:{k2}"]
 
-        def arr(d):
-            return {key: np.array(v, dtype=np.int64).reshape(-1, 3 if v and len(v[0]) == 3 else 2) for key, v in d.items()}
+        def arr(d: dict, w: int) -> dict:
+            return {key: np.array(v, dtype=np.int64).reshape(-1, w) for key, v in d.items()}
 
-        return {
-            "cands": cands, "index": {s: i for i, s in enumerate(cands)}, "U0": U0,
-            "by_value": arr(by_value), "by_word": arr(by_word), "child_object": arr(child_object),
-            "by_arg": {a: set(v) for a, v in by_arg.items()}, "kind_in_child": kind_in_child,
-            "contains_col": contains_col, "all": set(range(n)), "in_child": col["in_child"], "members": members,
-            "objects": objects, "sized": arr(sized), "within": within, "groups": groups_of,
-        }
+        n = len(cands)
+        gm = np.zeros((len(grp_rows), len(ctx.ids)), dtype=bool)
+        for g, ms in enumerate(grp_members):
+            gm[g, ms] = True
+        obj = np.array(obj_rows, dtype=np.int64).reshape(-1, 3)
+        base_r_a, base_c_a = np.array(base_r, dtype=np.int64), np.array(base_c, dtype=np.int64)
+        return Prepared(
+            cands=cands, index={s: i for i, s in enumerate(cands)},
+            base=_csr(base_r_a, base_c_a, n, S), base_keys=base_r_a * S + base_c_a,
+            in_child=col["in_child"], kind_in_child=kind_in_child, contains_col=contains_col,
+            by_arg={a: np.array(sorted(set(v)), dtype=np.int64) for a, v in by_arg.items()},
+            by_value=arr(by_value, 3), by_word=arr(by_word, 3), child_object=arr(child_object, 2), sized=arr(sized, 2),
+            place_with={v: np.array(e, dtype=np.int64).reshape(-1, 2) for v, e in place_with.items() if e},
+            obj_ci=obj[:, 0], obj_oid=obj[:, 1],
+            obj_cols=np.stack([self._object_columns(p) for p in pres])[obj[:, 2]] if len(obj) else np.zeros((0, len(self._obj_suffixes)), np.int64),
+            obj_at=[np.flatnonzero(obj[:, 1] == j) for j in range(len(ctx.ids))],
+            grp=np.array(grp_rows, dtype=np.int64).reshape(-1, 4), grp_members=gm, grp_size=np.array(grp_size, dtype=np.int64),
+        )
 
-    def candidates(self, phrase: Phrase, children, ctx: GenericContext):
+    def candidates(self, phrase: Phrase, children, ctx: GenericContext) -> tuple[list[Symbol], Rows]:
+        """The world's candidates (base rows shared by all its phrases) plus those composed for this
+        phrase; the phrase's own entries: what its words and its children's groundings switch on."""
         prep = self._prepare(ctx)
-        cands, U = prep["cands"], self._fill(prep, phrase, children, ctx)
-        extra = self._composed(children, ctx, prep["index"])
-        if extra:
-            more = self._build(extra, ctx)
-            cands = cands + extra
-            U = np.concatenate([U, self._fill(more, phrase, children, ctx)], axis=0)
-        return cands, U
-
-    def _fill(self, prep: dict, phrase: Phrase, children, ctx: GenericContext) -> np.ndarray:
-        """The world's rows plus what depends on this phrase: its words and its children's groundings."""
-        U = prep["U0"].copy()
+        S = len(self.names)
         child: set = set()
         for _p, g in children:
             child |= set(g)
-        index = prep["index"]
-        hit = [index[s] for s in child if s in index]
-        if hit:
-            h = np.array(hit)
-            U[h, prep["in_child"]] = 1
-            U[h, prep["kind_in_child"][h]] = 1
-        by_arg = prep["by_arg"]
+        said = self._place_words & {a for s in child for a in s[1:]}
+        keys = [self._phrase_keys(prep, phrase, child, said, ctx)]
+        cands = prep.cands
+        extra = self._composed(children, ctx, prep.index)
+        if extra:
+            more = self._prepare_extra(extra, ctx)
+            off = len(prep.cands) * S
+            keys += [more.base_keys + off, self._phrase_keys(more, phrase, child, said, ctx) + off]
+            cands = cands + extra
+        k = np.unique(np.concatenate(keys))
+        return cands, Rows(prep.base, _csr(k // S, k % S, len(cands), S))
+
+    def _phrase_keys(self, prep: "Prepared", phrase: Phrase, child: set, said: set, ctx: GenericContext) -> np.ndarray:
+        """``row * S + column`` of every feature the phrase switches on among ``prep``'s candidates
+        (may repeat; binary features, so a repeat means the same)."""
+        S = len(self.names)
+        rows: list[np.ndarray] = []
+        cols: list[np.ndarray] = []
+
+        def put(r: np.ndarray, c) -> None:
+            rows.append(r)
+            cols.append(np.full(len(r), c, dtype=np.int64) if np.ndim(c) == 0 else c)
+
+        def put_pairs(m: np.ndarray | None) -> None:
+            if m is not None and len(m):
+                rows.append(m[:, 0])
+                cols.append(m[:, 1])
+
+        index = prep.index
+        hit = np.array([index[s] for s in child if s in index], dtype=np.int64)
+        if len(hit):
+            put(hit, prep.in_child)
+            put(hit, prep.kind_in_child[hit])
         for c in child:
-            args = set(c[1:])
-            if c[0] not in prep["contains_col"]:
+            if c[0] not in prep.contains_col:
                 continue
-            sets = [by_arg.get(a, set()) for a in args]
-            inside = set.intersection(*sets) if sets else prep["all"]
-            if inside:
-                h = np.fromiter(inside, dtype=np.int64)
-                U[h, prep["contains_col"][c[0]][h]] = 1
+            inside = None
+            for a in set(c[1:]):
+                got = prep.by_arg.get(a)
+                if got is None:
+                    inside = np.zeros(0, dtype=np.int64)
+                    break
+                inside = got if inside is None else np.intersect1d(inside, got, assume_unique=True)
+            if inside is None:
+                inside = np.arange(len(prep.cands))
+            if len(inside):
+                put(inside, prep.contains_col[c[0]][inside])
         child_args = {a for s in child for a in s[1:]}
         child_objs = {s[1] for s in child if s[0] == "object"}
         for a in child_objs:
-            m = prep["child_object"].get(a)
-            if m is not None:
-                U[m[:, 0], m[:, 1]] = 1
-        if child_objs:
-            for ci, c_exact, c_some, ids in prep["members"]:
-                if ids == child_objs:
-                    U[ci, c_exact] = 1
-                if ids & child_objs:
-                    U[ci, c_some] = 1
-        said = [v for v in child_args if v in self._place_words]
-        if said:
-            col = self.col
-            for ci, oid, pre in prep["objects"]:
-                for q in ctx.place.get(oid, ()):
-                    for v in said:
-                        U[ci, col[f"{pre}:place={q}:with={v}"]] = 1
-            for ci, gid, pre in prep["groups"]:
-                for q in ctx.group_place.get(gid, ()):
-                    for v in said:
-                        U[ci, col[f"{pre}:place={q}:with={v}"]] = 1
+            put_pairs(prep.child_object.get(a))
+        oid_index = ctx.oid_index
+        if child_objs and len(prep.grp):
+            v = np.zeros(len(ctx.ids), dtype=bool)
+            v[[oid_index[o] for o in child_objs if o in oid_index]] = True
+            some = (prep.grp_members & v).any(axis=1)
+            put(prep.grp[some, 0], prep.grp[some, 2])
+            if all(o in oid_index for o in child_objs):
+                exact = (prep.grp_members == v).all(axis=1) & (prep.grp_size == len(child_objs))
+                put(prep.grp[exact, 0], prep.grp[exact, 1])
+        for w in said:
+            put_pairs(prep.place_with.get(w))
+        sfx = self._obj_index
         groups = [frozenset(a.split("+")) for a in child_args if "+" in a]
-        if groups:
-            col = self.col
-            pos = ctx.pos
-            for ci, oid, pre in prep["objects"]:
-                for g in groups:
-                    if oid in g:
-                        U[ci, col[f"{pre}:member_of_child_group"]] = 1
-                        # its place in that group: "the middle block of the row"
-                        for ax, name in ((0, "x"), (1, "y")):
-                            order = sorted(g, key=lambda i: (pos[i][ax], i))
-                            qs = []
-                            if oid == order[0]:
-                                qs.append(f"{name}_min")
-                            if oid == order[-1]:
-                                qs.append(f"{name}_max")
-                            if len(order) % 2 == 1 and oid == order[len(order) // 2]:
-                                qs.append(f"{name}_mid")
-                            for q in qs:
-                                U[ci, col[f"{pre}:in_child_group={q}"]] = 1
-                                for v in said:
-                                    U[ci, col[f"{pre}:in_child_group={q}:with={v}"]] = 1
-            for ci, c, ids in prep["within"]:
-                if any(ids < g for g in groups):
-                    U[ci, c] = 1
+        for g in groups:
+            gv = np.zeros(len(ctx.ids), dtype=bool)
+            gv[[oid_index[o] for o in g if o in oid_index]] = True
+            on = np.flatnonzero(gv[prep.obj_oid])
+            put(prep.obj_ci[on], prep.obj_cols[on, sfx["member_of_child_group"]])
+            # its place in that group: "the middle block of the row"
+            for ax, name in ((0, "x"), (1, "y")):
+                order = sorted((i for i in g if i in ctx.pos), key=lambda i: (ctx.pos[i][ax], i))
+                if not order:
+                    continue
+                at = [(order[0], f"{name}_min"), (order[-1], f"{name}_max")]
+                if len(order) % 2 == 1:
+                    at.append((order[len(order) // 2], f"{name}_mid"))
+                for oid, q in at:
+                    on = prep.obj_at[oid_index[oid]]
+                    put(prep.obj_ci[on], prep.obj_cols[on, sfx[f"in_child_group={q}"]])
+                    for w in said:
+                        put(prep.obj_ci[on], prep.obj_cols[on, sfx[f"in_child_group={q}:with={w}"]])
+            if len(prep.grp):
+                inside = ~(prep.grp_members & ~gv).any(axis=1) & (prep.grp_size < len(g))
+                put(prep.grp[inside, 0], prep.grp[inside, 3])
         sizes = {int(a) for a in child_args if a.isdigit()}
         if sizes:
             # "the five blocks on the right": members of a world group of that size, by its place
-            col = self.col
             member_of: dict[str, set[str]] = {}
             for g, (_t, _arr, size) in ctx.groups.items():
                 if size in sizes:
                     for oid in g.split("+"):
                         member_of.setdefault(oid, set()).update(["", *ctx.group_place.get(g, ())])
-            for ci, oid, pre in prep["objects"]:
-                for q in member_of.get(oid, ()):
-                    U[ci, col[f"{pre}:in_sized_group" + (f"={q}" if q else "")]] = 1
+            for oid, qs in member_of.items():
+                if oid not in oid_index:
+                    continue
+                on = prep.obj_at[oid_index[oid]]
+                if not len(on):
+                    continue
+                for q in qs:
+                    put(prep.obj_ci[on], prep.obj_cols[on, sfx["in_sized_group" + (f"={q}" if q else "")]])
                     if q:
-                        for v in said:
-                            U[ci, col[f"{pre}:in_sized_group={q}:with={v}"]] = 1
+                        for w in said:
+                            put(prep.obj_ci[on], prep.obj_cols[on, sfx[f"in_sized_group={q}:with={w}"]])
         for a in child_args:
-            m = prep["sized"].get(a)
+            put_pairs(prep.sized.get(a))
+            m = prep.by_value.get(a)
             if m is not None:
-                U[m[:, 0], m[:, 1]] = 1
-        for a in child_args:
-            m = prep["by_value"].get(a)
-            if m is not None:
-                U[m[:, 0], m[:, 1]] = 1
-                ok = m[:, 2] >= 0
-                U[m[ok, 0], m[ok, 2]] = 1
+                put_pairs(m[:, :2])
+                put_pairs(m[m[:, 2] >= 0][:, [0, 2]])
         words = {w.text for w in phrase.words}
         for w in {w.text for w in phrase.leaves()}:
-            m = prep["by_word"].get(w)
+            m = prep.by_word.get(w)
             if m is not None:
-                U[m[:, 0], m[:, 1] if w in words else m[:, 2]] = 1
-        return U
+                put_pairs(m[:, [0, 1 if w in words else 2]])
+        if not rows:
+            return np.zeros(0, dtype=np.int64)
+        return np.concatenate(rows) * S + np.concatenate(cols)
+
+
+@dataclass
+class Prepared:
+    """A list of candidates over one world: their base rows and the lookup tables of their phrase features."""
+
+    cands: list[Symbol]
+    index: dict[Symbol, int]
+    base: object  # scipy CSR (candidates x symbol features)
+    base_keys: np.ndarray  # row * S + column of the base entries
+    in_child: int
+    kind_in_child: np.ndarray  # per candidate: column of "<kind>:in_child"
+    contains_col: dict[str, np.ndarray]  # child kind -> per candidate: column of "<kind>:contains:<child kind>"
+    by_arg: dict[str, np.ndarray]  # value -> candidates holding it (sorted)
+    by_value: dict[str, np.ndarray]  # value -> (cand, col, col or -1)
+    by_word: dict[str, np.ndarray]  # word -> (cand, col own word, col word below)
+    child_object: dict[str, np.ndarray]  # object id -> (cand, col)
+    sized: dict[str, np.ndarray]  # group size -> (cand, col)
+    place_with: dict[str, np.ndarray]  # place word -> (cand, col)
+    obj_ci: np.ndarray  # per object role: candidate
+    obj_oid: np.ndarray  # per object role: object index in the world
+    obj_cols: np.ndarray  # per object role: its columns in _obj_suffixes order
+    obj_at: list[np.ndarray]  # per world object: its object roles
+    grp: np.ndarray  # per object-set role: (cand, col exact, col some, col within)
+    grp_members: np.ndarray  # per object-set role: bool over the world's objects
+    grp_size: np.ndarray  # per object-set role: number of member ids
+
+
+def _csr(rows: np.ndarray, cols: np.ndarray, n: int, S: int):
+    """A binary CSR matrix from entries sorted by row (and column within a row)."""
+    from scipy.sparse import csr_matrix
+
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    return csr_matrix((np.ones(len(cols)), cols.astype(np.int32), indptr.astype(np.int32)), shape=(n, S))
