@@ -17,6 +17,21 @@ def make_world(objects, name="perception-test"):
     return parse_world(Located(d, {}, f"<{name}>"))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def perception_cache(tmp_path_factory):
+    """Every rendered set, pretraining and raw-output cache these tests make goes to a temporary
+    folder, never the checkout's ``.aptk-cache`` (whose sets the real bank is trained and evaluated on).
+    APTK_CACHE is set too, for worker processes that import the module afresh."""
+    from toolkit.perception import data as D
+    from toolkit.resources import CACHE_ENV
+
+    root = tmp_path_factory.mktemp("aptk-cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(CACHE_ENV, str(root))
+        mp.setattr(D, "CACHE", root / "perception")
+        yield root / "perception"
+
+
 @pytest.fixture(scope="session")
 def ball_in_box_world():
     return make_world([

@@ -21,8 +21,12 @@ def smoke_bank(tmp_path_factory):
     return out, res
 
 
-def test_smoke_training_writes_models_metadata_and_bank(smoke_bank):
+def test_smoke_training_writes_models_metadata_and_bank(smoke_bank, perception_cache):
     out, res = smoke_bank
+    # the rendered set and the pretraining went to the tests' cache, not the checkout's
+    assert (perception_cache / f"smoke-{D.SMOKE.version()}").is_dir()
+    assert list(perception_cache.glob("pretrain-*.safetensors"))
+    assert D.CACHE == perception_cache
     assert [r.name for r in res] == ["ball", "box", "general"]
     bank = DetectorBank.load(out / "bank.yaml")
     assert bank.names == ("ball", "box", "general")
@@ -126,6 +130,6 @@ def test_extra_training_sets_follow_the_plan():
     from toolkit.perception.train import TrainConfig, extra_sets
 
     cfg = TrainConfig()
-    assert extra_sets(cfg.plan("bottle", 500)) == []
+    assert extra_sets(TrainConfig(overrides=()).plan("bottle", 500)) == []  # the default recipe: data.TRAIN alone
     assert D.TRAIN_CLOSE in extra_sets(cfg.plan("can", 500))
     assert D.TRAIN_SMALL.close_classes and D.TRAIN_SMALL.version() != D.TRAIN_CLOSE.version()
