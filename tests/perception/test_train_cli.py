@@ -72,6 +72,9 @@ def test_cli_eval_json_on_the_smoke_set(smoke_bank, capsys):
                                  "table", "laptop", "backpack", "book"}
     assert r["classes"]["box"]["detector"] == "box"
     assert "within_3m" in r["centroid_error_truth_boxes"] and "general" in r["multi_class"]
+    rt = r["indoor_route"]  # the route's false positives, and which detectors they come from
+    assert set(rt["false_positives_by_detector"]) <= {"ball", "box", "general"}
+    assert sum(rt["false_positives_by_detector"].values()) == round(rt["false_positives_per_frame"] * rt["frames"])
     for v in r["classes"].values():
         assert v["count"] >= 0 and (v["ap50"] is None or 0.0 <= v["ap50"] <= 1.0)
 

@@ -343,6 +343,7 @@ def evaluate_route(bank, world_name: str = "indoor-controlled", step_m: float = 
     found: dict[str, list[int]] = {}
     inside: dict[str, list[int]] = {}
     fps = frames = 0
+    by_detector: dict[str, int] = {}  # which detectors the false positives come from
     for (x0, y0), (x1, y1) in zip(pts[:-1], pts[1:]):
         d = math.hypot(x1 - x0, y1 - y0)
         yaw = math.atan2(y1 - y0, x1 - x0)
@@ -367,8 +368,10 @@ def evaluate_route(bank, world_name: str = "indoor-controlled", step_m: float = 
                 if not any(world.by_id[oid].class_name == dd.class_name and iou(dd.box, box) >= 0.3
                            for oid, box in res.boxes.items()):
                     fps += 1
+                    by_detector[dd.detector] = by_detector.get(dd.detector, 0) + 1
     tot = [sum(v[0] for v in found.values()), sum(v[1] for v in found.values())]
     return {"world": world_name, "frames": frames, "recall": tot[0] / tot[1] if tot[1] else float("nan"),
             "count": tot[1], "false_positives_per_frame": fps / max(1, frames),
+            "false_positives_by_detector": dict(sorted(by_detector.items(), key=lambda kv: (-kv[1], kv[0]))),
             "per_class": {c: {"found": f, "count": n} for c, (f, n) in sorted(found.items())},
             "inside": {oid: {"found": f, "frames_seen_into": n} for oid, (f, n) in sorted(inside.items())}}

@@ -171,6 +171,9 @@ def format_table(r: dict) -> str:
     if rt:
         lines.append(f"indoor-controlled route ({rt['frames']} frames, whole bank): recall {rt['recall']:.3f} "
                      f"(n={rt['count']}), {rt['false_positives_per_frame']:.2f} false positives per frame")
+        by = rt.get("false_positives_by_detector") or {}
+        if by:
+            lines.append("  false positives by detector: " + ", ".join(f"{n} {k}" for n, k in by.items()))
         for oid, v in rt["inside"].items():
             lines.append(f"  {oid} (inside a box): found in {v['found']} of {v['frames_seen_into']} frames that see into it")
     o = r.get("outside")
