@@ -34,11 +34,7 @@ def _schema_validator():
 
 @lru_cache(maxsize=1)
 def builder_words() -> frozenset[str]:
-    words = set(lexicon.VERBS) | set(lexicon.PARTICLE_VERBS.values()) | lexicon.DETERMINERS | lexicon.ADJECTIVES
-    words |= lexicon.SUPERLATIVES | lexicon.PRONOUNS | lexicon.INTERJECTIONS | set(lexicon.CLASS_TOKENS)
-    for toks in lexicon.PREPOSITIONS:
-        words.update(toks)
-    return frozenset(words)
+    return lexicon.builder_vocabulary()
 
 
 def _problem(message: str, path: str = "0", layer: str | None = None) -> dict:

@@ -13,6 +13,7 @@ its children ground to (a small categorical domain in full where no child names 
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -28,6 +29,10 @@ MAX_SIZE = 12
 PLACES = ("x_min", "x_max", "x_mid", "y_min", "y_max", "y_mid")  # group sizes above this share one feature
 WORLD_CAP = 400  # a kind with more candidates over a whole world is composed from the children
 SMALL_CAT = 24  # a categorical domain this small is enumerated in full when composing
+# an object's ordinal along a direction, among its type or within a child's group, and by distance from
+# the robot (nearest first, farthest first): matched against an index a child names ("the third from the left")
+DIRECTIONS = ("x_asc", "x_desc", "y_asc", "y_desc")
+NTH = tuple(f"nth_of_type={d}" for d in DIRECTIONS) + tuple(f"nth_in_group={d}" for d in DIRECTIONS) + ("nth_near", "nth_far")
 EXTRA_CACHE = 4096  # composed candidate lists kept per world
 NOT_APPLICABLE = {"na"}  # h2sl's "not applicable" value: shared by unrelated roles, so no evidence of one domain
 
@@ -61,6 +66,11 @@ class GenericContext:
                     if len(order) % 2 == 1 and len(order) > 2:
                         self.place.setdefault(order[len(order) // 2], []).append(f"{name}_mid")
         self.count = {t: sum(1 for i in self.ids if self.type[i] == t) for t in set(self.type.values())}
+        self.nth: dict[str, dict[str, int]] = {i: {} for i in self.ids}
+        for t in set(self.type.values()):
+            for d, order in ordered([i for i in self.ids if self.type[i] == t], pos).items():
+                for k, i in enumerate(order):
+                    self.nth[i][d] = k + 1
         self.types = sorted(t for t in set(self.type.values()) if t != "robot")
         self.prepared: dict = {}
         # groups of objects the world suggests: every type's objects, and runs of them along x or y
@@ -91,6 +101,16 @@ class GenericContext:
                 self.group_place.setdefault(order[-1], []).append(f"{name}_max")
 
 
+def ordered(ids, pos: dict) -> dict[str, list[str]]:
+    """The objects in order along each of DIRECTIONS (ties broken by id)."""
+    out = {}
+    for ax, name in ((0, "x"), (1, "y")):
+        order = sorted(ids, key=lambda i: (pos[i][ax], i))
+        out[f"{name}_asc"] = order
+        out[f"{name}_desc"] = sorted(ids, key=lambda i: (-pos[i][ax], i))
+    return out
+
+
 class GenericSpace:
     name = "symbols"
 
@@ -98,6 +118,7 @@ class GenericSpace:
         g = (meta or {}).get("generic") or {}
         self.kinds: dict[str, list] = {k: [tuple(r) if isinstance(r, list) else r for r in v] for k, v in g.get("kinds", {}).items()}
         self.names: list[str] = list(g.get("features", []))
+        self.role_types: dict[str, list[list[str]]] = {k: [list(t) for t in v] for k, v in g.get("role_types", {}).items()}
         self.col = {f: i for i, f in enumerate(self.names)}
         self.frozen = bool(self.names)
         self._contexts: dict[tuple, GenericContext] = {}
@@ -108,10 +129,16 @@ class GenericSpace:
         values: dict[str, list[set]] = {}
         is_obj: dict[str, list[bool]] = {}
         is_objs: dict[str, list[bool]] = {}
+        role_types: dict[str, list[set]] = {}  # the object types each role held
         for e in entries:
             ids = {str(o["id"]) for o in e.context.objects}
+            type_of = {str(o["id"]): str(o.get("type", "")) for o in e.context.objects}
             for g in e.groundings.values():
                 for s in g.get("symbols", ()):
+                    rt = role_types.setdefault(s[0], [set() for _ in s[1:]])
+                    for i, a in enumerate(s[1:]):
+                        if a in type_of:
+                            rt[i].add(type_of[a])
                     vs = values.setdefault(s[0], [set() for _ in s[1:]])
                     ob = is_obj.setdefault(s[0], [True] * (len(s) - 1))
                     obs = is_objs.setdefault(s[0], [True] * (len(s) - 1))
@@ -148,6 +175,7 @@ class GenericSpace:
                 else:
                     rs.append(("cat", sorted(set().union(*(values[kk][ii] for kk, ii in comp[(k, i)])))))
             self.kinds[k] = rs
+        self.role_types = {k: [sorted(t) for t in role_types[k]] for k in self.kinds}
         self.names = self._feature_vocabulary(sorted(types))
         self.col = {f: i for i, f in enumerate(self.names)}
         self.frozen = True
@@ -160,6 +188,7 @@ class GenericSpace:
         self._obj_suffixes = ["member_of_child_group", "in_sized_group"]
         self._obj_suffixes += [f"{f}={q}" for f in ("in_child_group", "in_sized_group") for q in PLACES]
         self._obj_suffixes += [f"{f}={q}:with={v}" for f in ("in_child_group", "in_sized_group") for q in PLACES for v in self._words_of_place()]
+        self._obj_suffixes += [*NTH, *(f"{n}:with={v}" for n in NTH for v in self._words_of_place())]
         self._obj_index = {x: i for i, x in enumerate(self._obj_suffixes)}
         self._pre_cols: dict[str, np.ndarray] = {}
 
@@ -177,6 +206,7 @@ class GenericSpace:
                     names += [f"{k}:{i}:{f}={q}:with={v}"
                               for f in ("place", "in_child_group", "in_sized_group") for q in PLACES for v in self._words_of_place()]
                     names += [f"{k}:{i}:rank={q}" for q in range(1, MAX_RANK + 1)] + [f"{k}:{i}:rrank={q}" for q in range(1, MAX_RANK + 1)]
+                    names += [f"{k}:{i}:{n}" for n in NTH] + [f"{k}:{i}:{n}:with={v}" for n in NTH for v in self._words_of_place()]
                 elif r == "objs":
                     names += [f"{k}:{i}:type={t}" for t in sorted({*types, "mixed"})]
                     names += [f"{k}:{i}:size={q}" for q in range(1, MAX_SIZE + 1)]
@@ -203,7 +233,8 @@ class GenericSpace:
         return sorted(vals)
 
     def meta(self) -> dict:
-        return {"generic": {"kinds": {k: [list(r) if isinstance(r, tuple) else r for r in v] for k, v in self.kinds.items()}, "features": self.names}}
+        return {"generic": {"kinds": {k: [list(r) if isinstance(r, tuple) else r for r in v] for k, v in self.kinds.items()},
+                            "features": self.names, "role_types": self.role_types}}
 
     def feature_names(self) -> list[str]:
         return self.names
@@ -254,9 +285,13 @@ class GenericSpace:
         out: list[Symbol] = []
         for k in composed:
             doms = []
-            for r in self.kinds[k]:
+            for i, r in enumerate(self.kinds[k]):
                 if r == "obj":
-                    d = sorted(objs | (args & set(ctx.ids)))
+                    # the children's objects, and the one object of a type this role held (the robot
+                    # as a constraint's payload: no phrase names it)
+                    held = self.role_types.get(k, [[]] * len(self.kinds[k]))[i]
+                    alone = {o for o in ctx.ids if ctx.type[o] in held and ctx.count[ctx.type[o]] == 1}
+                    d = sorted(objs | (args & set(ctx.ids)) | alone)
                 elif r == "objs":
                     d = sorted(a for a in args if a in ctx.groups or ("+" in a and all(x in ctx.type for x in a.split("+"))))
                 elif r == "type":
@@ -264,16 +299,18 @@ class GenericSpace:
                 else:
                     d = sorted(args & set(r[1]))
                 doms.append(d)
-            # every role but at most one takes the children's values; that one, if categorical and
-            # small, its whole domain ("right of" + the row a child grounds to)
+            # roles take the children's values; a role no child names, if categorical and small, its
+            # whole domain ("right of" + the row a child grounds to), while the candidates stay few
             missing = [i for i, d in enumerate(doms) if not d]
-            if len(missing) > 1:
+            if any(not (isinstance(self.kinds[k][i], tuple) and len(self.kinds[k][i][1]) <= SMALL_CAT) for i in missing):
                 continue
-            if missing:
-                r = self.kinds[k][missing[0]]
-                if not (isinstance(r, tuple) and len(r[1]) <= SMALL_CAT):
-                    continue
-                doms[missing[0]] = r[1]
+            for i in missing:
+                doms[i] = self.kinds[k][i][1]
+            for i, r in enumerate(self.kinds[k]):
+                if isinstance(r, tuple) and i not in missing:  # "not applicable" needs no child to name it
+                    doms[i] = sorted(set(doms[i]) | (NOT_APPLICABLE & set(r[1])))
+            if math.prod(len(d) for d in doms) > WORLD_CAP:
+                continue
             for combo in itertools.product(*doms):
                 sym = (k, *combo)
                 if sym not in have:
@@ -515,6 +552,29 @@ class GenericSpace:
                     if q:
                         for w in said:
                             put(prep.obj_ci[on], prep.obj_cols[on, sfx[f"in_sized_group={q}:with={w}"]])
+        if sizes:
+            hits: dict[str, list[str]] = {}  # object id -> NTH features it has
+            for oid in ctx.ids:
+                hs = [f"nth_of_type={d}" for d, k in ctx.nth[oid].items() if k in sizes]
+                if ctx.rank.get(oid) in sizes:
+                    hs.append("nth_near")
+                if ctx.rrank.get(oid) in sizes:
+                    hs.append("nth_far")
+                if hs:
+                    hits[oid] = hs
+            for g in groups:
+                for d, order in ordered([i for i in g if i in ctx.pos], ctx.pos).items():
+                    for k, oid in enumerate(order):
+                        if k + 1 in sizes:
+                            hits.setdefault(oid, []).append(f"nth_in_group={d}")
+            for oid, hs in hits.items():
+                on = prep.obj_at[oid_index[oid]]
+                if not len(on):
+                    continue
+                for h in hs:
+                    put(prep.obj_ci[on], prep.obj_cols[on, sfx[h]])
+                    for w in said:
+                        put(prep.obj_ci[on], prep.obj_cols[on, sfx[f"{h}:with={w}"]])
         for a in child_args:
             put_pairs(prep.sized.get(a))
             m = prep.by_value.get(a)

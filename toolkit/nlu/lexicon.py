@@ -122,6 +122,17 @@ FILLER_TAGS: dict[str, str] = {
 }
 COORDINATORS = {"and", "then"}  # "go and get X", "go then get X"
 
+
+def builder_vocabulary() -> frozenset[str]:
+    """Every word the corpus builder (toolkit.nlu.build) reads: verbs and their particles, determiners,
+    adjectives, class names, prepositions, request wording, relative-clause and participle words,
+    coordinators. A tree with other words is one the builder cannot check."""
+    words = set(VERBS) | set(PARTICLE_VERBS.values()) | DETERMINERS | ADJECTIVES | SUPERLATIVES | PRONOUNS
+    words |= INTERJECTIONS | set(CLASS_TOKENS) | set(REL_PREFIX) | set(FILLER_TAGS) | COORDINATORS
+    for toks in PREPOSITIONS:
+        words.update(toks)
+    return frozenset(words)
+
 # irregular forms of the lexicon's verbs; regular ones are handled by suffix rules in lemma()
 IRREGULAR = {
     "got": "get", "gotten": "get", "brought": "bring", "took": "take", "taken": "take", "gave": "give",
