@@ -62,7 +62,7 @@ def _live_task2(procs, tmp_path, *, inject: bool, extra: list[str] = ()) -> tupl
     robot = procs.robot(port, rate=2.0, camera_hz=5.0)
     inj = procs.python(INJECT, "inject", ep, "30") if inject else None
     rec, js = tmp_path / "run.mcap", tmp_path / "run.json"
-    run = procs.aptk(["live", "run", "--connect", ep, "--mode", "ap", "--instruction", TASK2, "--max-tasks", "1",
+    run = procs.aptk(["live", "run", "--connect", ep, "--connect-timeout", "90", "--mode", "ap", "--instruction", TASK2, "--max-tasks", "1",
                       "--record", str(rec), "--json", str(js), "--timeout", "150", *extra], "pipeline")
     rc = run.wait(200)
     out = log_of(run)
@@ -75,6 +75,10 @@ def _live_task2(procs, tmp_path, *, inject: bool, extra: list[str] = ()) -> tupl
     assert e["tasks"] and e["tasks"][0]["success"] is True, out + json.dumps(e["events"])
     assert e["grasped"] == ["crackers_1"], out  # the robot's arm grasped the task's true target
     assert e["counts"]["cycles"] >= 3 and e["counts"]["latency_p50_s"] is not None
+    ct = e["counts"]["cycle_timing"]  # where the latency went: the frame's age, the step, the rest
+    assert ct["cycles"] == e["counts"]["cycles"] and 0 < ct["age_s_p50"] < ct["latency_s_p50"], ct
+    assert ct["step_s_p50"] <= ct["in_node_s_p50"], ct
+    assert 0 < e["counts"]["keyframes"] <= e["counts"]["keyframe_capacity"] == 200
     assert rec.is_file() and not list(tmp_path.glob(".run.mcap*")), "no recording, or a temporary one left behind"
     return e, log_of(robot)
 
@@ -101,6 +105,25 @@ def test_the_recording_ingests_and_steps_again_to_the_same_run(procs, tmp_path):
     r = _aptk(["replay", str(tmp_path / "ds"), "--mode", "ap", "--quiet", "--limit", "40"], 180)
     assert r.returncode == 0, r.stderr
     assert "AP:" in r.stdout
+
+
+def test_connect_to_an_address_with_no_robot_gives_up_within_its_timeout_with_one_line():
+    import socket
+
+    with socket.socket() as silent:  # accepts TCP and never answers: no Zenoh router behind it
+        silent.bind(("127.0.0.1", 0))
+        silent.listen(4)
+        port = silent.getsockname()[1]
+        t0 = time.monotonic()
+        r = _aptk(["live", "run", "--connect", f"tcp/127.0.0.1:{port}", "--connect-timeout", "2", "--instruction", "go to the chair"], 60)
+        took = time.monotonic() - t0
+    assert r.returncode == 2, r.stdout + r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"aptk: error: no Zenoh router answered at tcp/127.0.0.1:{port} within 2 s"), r.stderr
+    assert "Traceback" not in r.stderr
+    assert took < 20, took  # 2 s of waiting and the interpreter's start-up, not Zenoh's or TCP's own timeouts
+    r = _aptk(["live", "run", "--connect", "tcp/127.0.0.1:7447", "--connect-timeout", "0"], 60)
+    assert r.returncode == 2 and r.stderr.startswith("aptk: error: --connect-timeout 0"), r.stderr
 
 
 COMMANDER = r"""
@@ -156,7 +179,7 @@ def test_stale_odometry_stops_the_robot_and_sigint_closes_the_recording(procs, o
     procs.robot(port, rate=2.0, camera_hz=5.0, extra=["--fault", "odometry:4:3"])
     obs = observer_factory(port)
     rec = tmp_path / "run.mcap"
-    run = procs.aptk(["live", "run", "--connect", ep, "--instruction", TASK2, "--record", str(rec)], "pipeline")
+    run = procs.aptk(["live", "run", "--connect", ep, "--connect-timeout", "90", "--instruction", TASK2, "--record", str(rec)], "pipeline")
     held = obs.wait_for(lambda o: [s for _t, s in o.status if s.get("held") == "stale odometry"], 120, "a stale-odometry hold")
     t_held = time.monotonic()
     time.sleep(0.3)
@@ -180,7 +203,7 @@ def test_robot_killed_and_restarted_mid_task_the_pipeline_keeps_its_map_and_fini
     state = tmp_path / "robot-state.json"
     robot = procs.robot(port, rate=2.0, camera_hz=5.0, extra=["--state", str(state)])
     obs = observer_factory(port)
-    run = procs.aptk(["live", "run", "--connect", ep, "--instruction", TASK2, "--max-tasks", "1",
+    run = procs.aptk(["live", "run", "--connect", ep, "--connect-timeout", "90", "--instruction", TASK2, "--max-tasks", "1",
                       "--json", str(tmp_path / "run.json"), "--timeout", "240"], "pipeline")
     obs.wait_for(lambda o: [s for _t, s in o.status if s.get("cycles", 0) >= 3], 150, "three cycles")
     robot.kill()
@@ -200,7 +223,7 @@ def test_the_pipeline_killed_mid_motion_the_robot_stops_by_its_deadman(procs, ob
     ep = f"tcp/127.0.0.1:{port}"
     robot = procs.robot(port, rate=1.0, camera_hz=5.0)
     obs = observer_factory(port)
-    run = procs.aptk(["live", "run", "--connect", ep, "--instruction", TASK2], "pipeline")
+    run = procs.aptk(["live", "run", "--connect", ep, "--connect-timeout", "90", "--instruction", TASK2], "pipeline")
     # kill while the newest command is a moving one and the base follows it
     obs.wait_for(lambda o: o.cmds and (abs(o.cmds[-1][1]) > 0.1 or abs(o.cmds[-1][2]) > 0.1) and o.odom
                  and (abs(o.odom[-1][1]) > 0.05 or abs(o.odom[-1][2]) > 0.05), 150, "the robot moving")

@@ -17,7 +17,7 @@ from toolkit.live.transport import check_endpoint
 from toolkit.sim import camera as cam
 from toolkit.sim.messages_ros import CAMERA_INFO, IMAGE, ODOMETRY, SCAN, TF
 from toolkit.sim.record import TOPIC_DEPTH, TOPIC_INFO, TOPIC_ODOM, TOPIC_RGB, TOPIC_SCAN, TOPIC_TF, TOPIC_TF_STATIC
-from toolkit.live.topics import CLOCK, TOPIC_CLOCK, TWIST
+from toolkit.live.topics import BOOL, CLOCK, TOPIC_CLOCK, TOPIC_ESTOP, TWIST
 from toolkit.messages import LaserScan
 from toolkit.transforms import Transform
 
@@ -77,7 +77,7 @@ def test_newest_frame_wins_with_its_partners_and_bad_input_is_skipped():
     L.on_message(TOPIC_SCAN, c.encode(M.scan(scan, cam.LASER_FRAME, 0.025), SCAN))
     L.on_message(TOPIC_ODOM, c.encode(M.odometry(T0 - 15 * MS, base, 0.0, 0.0), ODOMETRY))
     _feed_frame(L, c, T0, base, rgb, depth)
-    assert L.take() is None  # odometry and a scan after the image's stamp are not there yet
+    assert L.take() is None  # the scan after the stamp (25 ms after the one 20 ms before it) may be nearer: not there yet
     L.on_message(TOPIC_ODOM, c.encode(M.odometry(T0 + 5 * MS, base, 0.0, 0.0), ODOMETRY))
     scan = LaserScan(T0 + 3 * MS, -1.0, 0.5, 0.1, 30.0, np.ones(5, np.float32))
     L.on_message(TOPIC_SCAN, c.encode(M.scan(scan, cam.LASER_FRAME, 0.025), SCAN))
@@ -146,3 +146,93 @@ def test_every_live_option_is_documented(sub):
         p = action.choices[name]
     missing = [o for a in p._actions for o in a.option_strings if o.startswith("--") and o != "--help" and o not in text]
     assert not missing, f"aptk live {sub}: options {missing} appear nowhere in docs/live.md"
+
+
+def test_series_window_samples_bit_for_bit_as_the_whole_series():
+    from toolkit.ingest.sync import sample
+    from toolkit.live.frames import Series
+
+    rng = np.random.default_rng(3)
+    s = Series(5_000 * MS, 400)
+    stamps = np.cumsum(rng.integers(1, 40 * MS, 300)).astype(np.int64) + T0
+    q = rng.normal(size=(300, 4))
+    poses = np.concatenate([rng.normal(size=(300, 3)), q / np.linalg.norm(q, axis=1, keepdims=True)], axis=1)
+    for st, p in zip(stamps, poses):
+        assert s.append(int(st), list(p))
+    assert not s.append(int(stamps[-1]), list(poses[-1]))  # a repeated stamp is not kept
+    kept = len(s)
+    assert kept < 300 and s.stamps[-1] - s.stamps[0] <= 5_000 * MS  # the last 5 s only
+    all_st, all_ps = np.asarray(s.stamps, np.int64), np.asarray(s.poses, np.float64)
+    probes = [all_st[0] - 7 * MS, all_st[0], all_st[-1], all_st[-1] + 30 * MS] + list(rng.integers(all_st[0], all_st[-1], 50))
+    for t in probes:
+        tt = np.array([t], np.int64)
+        w_st, w_ps = s.window(int(t))
+        got = sample(np.asarray(w_st, np.int64), np.asarray(w_ps, np.float64), tt)
+        want = sample(all_st, all_ps, tt)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1]), t
+
+
+def test_lookup_path_gives_each_frame_on_the_chain_as_its_own_lookup():
+    from toolkit.ingest.sync import TfBuffer, _cross
+
+    rng = np.random.default_rng(4)
+    for shape in ((1, 3), (500, 3)):  # the cross product without np.cross: the same bits
+        a, b = rng.normal(size=shape), rng.normal(size=shape)
+        assert np.array_equal(_cross(a, b), np.cross(a, b))
+    rows = [(c, p, 0, Transform.from_xy_yaw(*rng.normal(size=3)).as_pose7(), True) for p, c, _tf in cam.static_tf_chain()]
+    for k in range(5):
+        rows += [("base_link", "odom", T0 + k * 20 * MS, Transform.from_xy_yaw(k * 0.1, 0.0, k * 0.05).as_pose7(), False),
+                 ("odom", "map", T0 + k * 20 * MS, Transform.from_xy_yaw(0.5, -0.2, 0.01 * k).as_pose7(), False)]
+    buf = TfBuffer([r[0] for r in rows], [r[1] for r in rows], np.array([r[2] for r in rows], np.int64),
+                   np.array([r[3] for r in rows], np.float64), np.array([r[4] for r in rows], bool))
+    tt = np.array([T0 + 31 * MS], np.int64)
+    path = buf.lookup_path("map", cam.OPTICAL_FRAME, tt)
+    assert set(buf.chain(cam.OPTICAL_FRAME, "map")) == set(path)
+    for frame, (pose, skew) in path.items():
+        want = buf.lookup("map", frame, tt)
+        assert np.array_equal(pose, want[0]) and np.array_equal(skew, want[1]), frame
+
+
+def test_a_frame_is_taken_without_waiting_for_partners_that_cannot_be_nearer():
+    c, M = Codec(), Codec().msgs
+    L = Latest(c)
+    rgb = np.zeros((24, 32, 3), np.uint8)
+    depth = np.full((24, 32), 1000, np.uint16)
+    base = Transform.from_xy_yaw(1.0, 2.0, 0.5)
+    # the newest scan 10 ms before the image, the scanner's period 25 ms: the next one is 15 ms after it at
+    # the soonest, so this one is the nearest; the newest odometry 8 ms before: held, not waited for
+    L.on_message(TOPIC_SCAN, c.encode(M.scan(LaserScan(T0 - 10 * MS, -1.0, 0.5, 0.1, 30.0, np.ones(5, np.float32)),
+                                             cam.LASER_FRAME, 0.025), SCAN))
+    L.on_message(TOPIC_ODOM, c.encode(M.odometry(T0 - 8 * MS, base, 0.0, 0.0), ODOMETRY))
+    _feed_frame(L, c, T0, base, rgb, depth)
+    f = L.take()
+    assert f is not None and f.scan is not None and f.scan.stamp_ns == T0 - 10 * MS
+    assert f.odom_pose is not None and np.allclose(f.odom_pose.as_pose7(), base.as_pose7())
+    # 20 ms after the newest scan: a later one (25 ms after it) would be nearer, so the frame waits for it
+    _feed_frame(L, c, T0 + 10 * MS, base, rgb, depth)
+    assert L.take() is None
+    L.on_message(TOPIC_SCAN, c.encode(M.scan(LaserScan(T0 + 15 * MS, -1.0, 0.5, 0.1, 30.0, np.ones(5, np.float32)),
+                                             cam.LASER_FRAME, 0.025), SCAN))
+    f = L.take()
+    assert f is not None and f.scan.stamp_ns == T0 + 15 * MS
+
+
+def test_a_new_command_goes_out_at_once_with_its_latency_and_within_the_limits():
+    from toolkit.live.safety import CommandGate
+
+    c, M = Codec(), Codec().msgs
+    L = Latest(c)
+    sent = []
+    gate = CommandGate(L, lambda topic, data, msg: sent.append((topic, msg.linear.x, msg.angular.z)), c)
+    L.on_message(TOPIC_CLOCK, c.encode(c.clock(T0), CLOCK))
+    L.on_message(TOPIC_ODOM, c.encode(M.odometry(T0, Transform(), 0.0, 0.0), ODOMETRY))
+    _feed_frame(L, c, T0, Transform(), np.zeros((24, 32, 3), np.uint8), np.zeros((24, 32), np.uint16))
+    assert gate.hold_reason() == ""
+    lat = gate.set(0.5, 0.0, T0 - 40 * MS)  # the gate thread is not even started: the caller sends it
+    assert len(sent) == 1 and sent[0][0] == "/cmd_vel"
+    assert lat is not None and 0.04 <= lat < 1.0 and list(gate.stats.latencies_s) == [lat]
+    assert 0 < sent[0][1] <= Limits().a_max * Limits().period_s + 1e-9  # ramped from standstill
+    L.on_message(TOPIC_ESTOP, c.encode(c.boolean(True), BOOL))
+    assert gate.set(0.5, 0.0) is None and sent[-1][1:] == (0.0, 0.0)  # the e-stop zeroes it, no ramp
+    gate.stop()
+    assert gate.set(0.5, 0.0) is None and sent[-1][1:] == (0.0, 0.0)  # stopped: nothing but the final zeros

@@ -53,16 +53,44 @@ def qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of (..., 3) arrays, the same products and differences (bit-identical), without its
+    axis juggling, which costs far more than the arithmetic for the live path's one-row lookups."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def qrot(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     u = q[..., :3]
     w = q[..., 3:4]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    t = 2.0 * _cross(u, v)
+    return v + w * t + _cross(u, t)
 
 
 def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a @ b for (N, 7) poses (parent <- mid) @ (mid <- child)."""
+    if a.shape == (1, 7) and b.shape == (1, 7) and a.dtype == b.dtype == np.float64:
+        return np.array([_compose1(a[0].tolist(), b[0].tolist())], np.float64)
     return np.concatenate([a[..., :3] + qrot(a[..., 3:], b[..., :3]), qmul(a[..., 3:], b[..., 3:])], axis=-1)
+
+
+def _compose1(a: list[float], b: list[float]) -> list[float]:
+    """``compose`` of one pose pair in Python floats: the same operations in the same order, so the same
+    bits (IEEE double arithmetic either way), without numpy's per-call cost, which is nearly all of a
+    one-row lookup (the live frame assembly composes seven edges per frame)."""
+    ux, uy, uz, w = a[3], a[4], a[5], a[6]
+    vx, vy, vz = b[0], b[1], b[2]
+    tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
+    x = a[0] + (vx + w * tx + (uy * tz - uz * ty))
+    y = a[1] + (vy + w * ty + (uz * tx - ux * tz))
+    z = a[2] + (vz + w * tz + (ux * ty - uy * tx))
+    bx, by, bz, bw = b[3], b[4], b[5], b[6]
+    return [x, y, z,
+            w * bx + ux * bw + uy * bz - uz * by,
+            w * by - ux * bz + uy * bw + uz * bx,
+            w * bz + ux * by - uy * bx + uz * bw,
+            w * bw - ux * bx - uy * by - uz * bz]
 
 
 def normalize_q(q: np.ndarray) -> np.ndarray:
@@ -159,12 +187,20 @@ class TfBuffer:
 
     def lookup(self, root: str, frame: str, t: np.ndarray, interpolate: bool = True) -> tuple[np.ndarray, np.ndarray] | None:
         """(root <- frame poses at t, largest skew along the chain) or None if not connected."""
+        path = self.lookup_path(root, frame, t, interpolate)
+        return None if path is None else path[frame]
+
+    def lookup_path(self, root: str, frame: str, t: np.ndarray,
+                    interpolate: bool = True) -> dict[str, tuple[np.ndarray, np.ndarray]] | None:
+        """``lookup`` of ``frame`` and of every frame on its way up to ``root``, in one pass (each is
+        the same as its own ``lookup``: composed from the root down); None if not connected."""
         ch = self.chain(frame, root)
         if ch[-1] != root:
             return None
         n = len(t)
         pose = np.tile(np.array([0, 0, 0, 0, 0, 0, 1.0]), (n, 1))
         skew = np.zeros(n, np.int64)
+        out = {root: (pose, skew)}
         for c in reversed(ch[:-1]):  # compose from the root down: root <- ... <- frame
             par, is_static, st, ps = self.edges[c]
             if is_static:
@@ -173,7 +209,8 @@ class TfBuffer:
                 e, sk = sample(st, ps, t, interpolate)
                 skew = np.maximum(skew, sk)
             pose = compose(pose, e)
-        return pose, skew
+            out[c] = (pose, skew)
+        return out
 
 
 def nearest(stamps: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

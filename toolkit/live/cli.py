@@ -8,6 +8,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+CONNECT_TIMEOUT_S = 10.0
 
 
 def register(sub) -> None:
@@ -31,6 +32,8 @@ def register(sub) -> None:
 
     p2 = lsub.add_parser("run", help="run the pipeline against a robot: perceive, map, ground and drive it")
     p2.add_argument("--connect", default=DEFAULT_ENDPOINT, help=f"the robot's Zenoh endpoint (default {DEFAULT_ENDPOINT})")
+    p2.add_argument("--connect-timeout", type=float, default=CONNECT_TIMEOUT_S, metavar="S",
+                    help=f"seconds to wait for the robot's Zenoh router before giving up, exit 2 (default {CONNECT_TIMEOUT_S:g})")
     p2.add_argument("--mode", choices=("ap", "ep"), default="ap", help="adaptive (ap) or exhaustive (ep) perception")
     p2.add_argument("--instruction", action="append", metavar="TEXT", help="an instruction to carry out (repeatable); more come on /instruction")
     p2.add_argument("--max-tasks", type=int, default=None, help="exit after this many tasks ended (default: run until SIGINT)")
@@ -132,6 +135,10 @@ def cmd_run(args) -> int:
     from .transport import ZenohTransport
 
     cfg = base_config(args).replace(mode=args.mode)
+    if not 0 < args.connect_timeout <= 3600:
+        from ..errors import ConfigError
+
+        raise ConfigError(f"--connect-timeout {args.connect_timeout:g}: give seconds in (0, 3600]")
     if args.json:
         check_output_path(args.json, what="--json", force=args.force)
     logger, rr = None, None
@@ -140,7 +147,7 @@ def cmd_run(args) -> int:
 
         rr = RerunRecording(args.rerun if args.rerun else None, spawn=bool(args.spawn) and not args.rerun, roots=(args.mode,))
         logger = rr.run(args.mode)
-    t = ZenohTransport(connect=[args.connect], namespace=args.namespace)
+    t = ZenohTransport(connect=[args.connect], namespace=args.namespace, wait_s=args.connect_timeout)
     try:
         node = PipelineNode(t, cfg, bounds=parse_bounds(args.bounds), record=args.record, force=args.force, logger=logger)
         with stop_on_signals() as stop:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import threading
 import time
+from bisect import bisect_left
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -44,6 +45,46 @@ SUBSCRIBED = {TOPIC_CLOCK: CLOCK, TOPIC_RGB: IMAGE, TOPIC_DEPTH: IMAGE, TOPIC_IN
               TOPIC_ESTOP: BOOL}
 
 
+class Series:
+    """Stamped poses of one stream in stamp order, the last ``keep_ns`` (and at most ``maxlen``) of them.
+
+    ``window(t)`` is the two samples ``ingest.sync.sample`` would use for time ``t`` out of all of
+    them (the pair around ``t``, or the two at the end it falls beyond), so sampling the window gives
+    bit for bit what sampling the whole series gives, without copying the whole series per frame.
+    """
+
+    def __init__(self, keep_ns: int, maxlen: int) -> None:
+        self.keep_ns, self.maxlen = int(keep_ns), int(maxlen)
+        self.stamps: list[int] = []
+        self.poses: list[list[float]] = []
+
+    def __len__(self) -> int:
+        return len(self.stamps)
+
+    def last(self) -> int | None:
+        return self.stamps[-1] if self.stamps else None
+
+    def append(self, stamp: int, pose: list[float]) -> bool:
+        """Add a sample newer than the newest; False (not kept) for a repeated or older stamp."""
+        if self.stamps and stamp <= self.stamps[-1]:
+            return False
+        self.stamps.append(int(stamp))
+        self.poses.append(pose)
+        cut = max(bisect_left(self.stamps, stamp - self.keep_ns), len(self.stamps) - self.maxlen)
+        if cut > 0:
+            del self.stamps[:cut], self.poses[:cut]
+        return True
+
+    def clear(self) -> None:
+        self.stamps.clear()
+        self.poses.clear()
+
+    def window(self, t: int) -> tuple[list[int], list[list[float]]]:
+        n = len(self.stamps)
+        lo = max(0, min(bisect_left(self.stamps, t) - 1, n - 2))
+        return self.stamps[lo:lo + 2], self.poses[lo:lo + 2]
+
+
 @dataclass
 class Counters:
     received: dict[str, int] = field(default_factory=dict)
@@ -66,9 +107,9 @@ class Latest:
         self._clock_wall = 0.0
         self._rate = 1.0
         self._rate_ref: tuple[int, float] | None = None
-        self.tf: dict[str, tuple[str, deque]] = {}
+        self.tf: dict[str, tuple[str, Series]] = {}
         self.tf_static: dict[str, tuple[str, list[float]]] = {}
-        self.odom: deque = deque(maxlen=250)
+        self.odom = Series(TF_KEEP_NS, 250)
         self.scans: deque = deque(maxlen=8)
         self.depths: deque = deque(maxlen=6)
         self.info: dict | None = None
@@ -169,21 +210,16 @@ class Latest:
                 if r["is_static"]:
                     self.tf_static[r["child_frame_id"]] = (r["frame_id"], r["transform"])
                 elif self._fresh(r["header_stamp_ns"]):
-                    par, buf = self.tf.setdefault(r["child_frame_id"], (r["frame_id"], deque(maxlen=400)))
-                    if buf and r["header_stamp_ns"] <= buf[-1][0]:
-                        continue  # a repeated stamp (camera and odometry ticks share some)
-                    buf.append((r["header_stamp_ns"], r["transform"]))
-                    while buf and buf[-1][0] - buf[0][0] > TF_KEEP_NS:
-                        buf.popleft()
+                    par, buf = self.tf.setdefault(r["child_frame_id"], (r["frame_id"], Series(TF_KEEP_NS, 400)))
+                    buf.append(r["header_stamp_ns"], r["transform"])  # a repeated stamp (camera and odometry ticks share some) is not kept
             return True
         if topic == TOPIC_ODOM:
             st = stamp_ns(msg.header)
             if not self._fresh(st):
                 return False
-            if self.odom and st <= self.odom[-1][0]:
+            if not self.odom.append(st, odometry_row(msg)["pose"]):
                 self._count(self.counters.bad, f"out_of_order {topic}")
                 return False
-            self.odom.append((st, odometry_row(msg)["pose"]))
             self.odom_ns = st
             return True
         if topic == TOPIC_SCAN:
@@ -242,23 +278,26 @@ class Latest:
             depth = min(self.depths, key=lambda d: abs(d[0] - t), default=None)
             if depth is None or abs(depth[0] - t) > POLICY.max_depth_skew_ns:
                 return None
-            buf = self._tf_buffer()
             frame_id = job["frame_id"]
+            if not self._tf_covers(frame_id, t):
+                return None
+            # the scan the ingest would pick from the whole log is known only once it cannot be a later one
+            if self._scan_pending(t):
+                return None
+            buf = self._tf_buffer(t)
             root = buf.root_of(frame_id)
             tt = np.array([t], np.int64)
-            cam = buf.lookup(root, frame_id, tt) if root != frame_id else None
-            base = buf.lookup(root, "base_link", tt)
-            if cam is None or base is None or cam[1][0] > POLICY.max_pose_skew_ns or not self._tf_covers(buf, frame_id, root, t):
+            path = buf.lookup_path(root, frame_id, tt) if root != frame_id else None
+            cam = path[frame_id] if path is not None else None
+            base = path["base_link"] if path is not None and "base_link" in path else buf.lookup(root, "base_link", tt)
+            if cam is None or base is None or cam[1][0] > POLICY.max_pose_skew_ns:
                 return None
-            # the partners the ingest would pick from the whole log are known only once a later sample is here
-            if (self.odom and self.odom[-1][0] < t) or (self.scans and self.scans[-1][0] < t and
-                                                        t - self.scans[-1][0] <= POLICY.max_scan_skew_ns):
-                return None
+            # odometry is interpolated when a sample after the stamp is here, else the newest is held
+            # (within max_pose_skew): waiting for the next sample would only make the frame older
             odom = None
-            if self.odom:
-                st = np.array([o[0] for o in self.odom], np.int64)
-                poses = np.array([o[1] for o in self.odom], np.float64)
-                p, skew = sample(st, poses, tt, POLICY.interpolate)
+            if len(self.odom):
+                st, ps = self.odom.window(t)
+                p, skew = sample(np.asarray(st, np.int64), np.asarray(ps, np.float64), tt, POLICY.interpolate)
                 if skew[0] <= POLICY.max_pose_skew_ns:
                     odom = Transform.from_pose7(p[0])
             scan = self._scan_at(t, buf)
@@ -275,22 +314,50 @@ class Latest:
                      base_pose=Transform.from_pose7(base[0][0]), rgb_source=rgb, depth_source=dep, scan=scan,
                      index=seq, odom_pose=odom)
 
-    def _tf_buffer(self) -> TfBuffer:
+    def _tf_buffer(self, t: int) -> TfBuffer:
+        """The TF tree at ``t``: the static edges and, of each moving edge, the two samples a lookup at
+        ``t`` interpolates between (``Series.window``: the same poses as the whole buffer gives)."""
         rows: list[tuple[str, str, int, list[float], bool]] = [(c, p, 0, pose, True) for c, (p, pose) in self.tf_static.items()]
-        rows += [(c, p, st, pose, False) for c, (p, buf) in self.tf.items() for st, pose in buf]
+        for c, (p, series) in self.tf.items():
+            st, ps = series.window(t)
+            rows += [(c, p, s, pose, False) for s, pose in zip(st, ps)]
         child, parent = [r[0] for r in rows], [r[1] for r in rows]
         stamps, poses, static = [r[2] for r in rows], [r[3] for r in rows], [r[4] for r in rows]
         return TfBuffer(child, parent, np.asarray(stamps, np.int64), np.asarray(poses, np.float64).reshape(-1, 7),
                         np.asarray(static, bool))
 
-    def _tf_covers(self, buf: TfBuffer, frame: str, root: str, t: int) -> bool:
-        """Every moving edge on the chain has a sample at or after ``t`` (so the pose is interpolated,
-        as the ingest does with the whole log, not held from an older sample)."""
-        for c in buf.chain(frame, root)[:-1]:
-            _par, is_static, st, _ps = buf.edges[c]
-            if not is_static and st[-1] < t:
-                return False
+    def _tf_covers(self, frame: str, t: int) -> bool:
+        """Every moving edge from ``frame`` up the tree has a sample at or after ``t`` (so the pose is
+        interpolated, as the ingest does with the whole log, not held from an older sample)."""
+        seen = {frame}
+        while frame != "map":  # the root lookups use when the chain reaches it (TfBuffer.root_of)
+            if frame in self.tf_static and frame not in self.tf:
+                frame = self.tf_static[frame][0]
+            elif frame in self.tf:
+                par, series = self.tf[frame]
+                last = series.last()
+                if last is None or last < t:
+                    return False
+                frame = par
+            else:
+                return True
+            if frame in seen:
+                return True
+            seen.add(frame)
         return True
+
+    def _scan_pending(self, t: int) -> bool:
+        """A scan later than the newest could still be the nearest to ``t``: the newest is before ``t``
+        and within the skew, and farther than half the scanner's period (``scan_time``) from it (a
+        scanner at its period puts the next scan at least a period after the newest one)."""
+        if not self.scans:
+            return False
+        st, _fid, row = self.scans[-1]
+        gap = t - st
+        if gap <= 0 or gap > POLICY.max_scan_skew_ns:
+            return False
+        period = row["scan_time"]
+        return not (period > 0 and gap * 2 <= period * 1e9)
 
     def _scan_at(self, t: int, buf: TfBuffer) -> LaserScan | None:
         near = min(self.scans, key=lambda s: abs(s[0] - t), default=None)

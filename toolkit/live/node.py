@@ -5,8 +5,11 @@ before they were taken are dropped and counted) -> ``Pipeline.step`` -> the exec
 (``planning.executive.Executive``) turns the chosen behavior into commands for at most the
 speed limit's path -> the command gate (``safety``) plays them on the robot clock as ``/cmd_vel``.
 The next frame is one stamped after the motion ended, as in the closed loop, so every decision
-sees where the last one left the robot. An instruction (``--instruction`` or ``/instruction``) is
-given to ``Pipeline.instruct`` just before the next frame's step, stamped with that frame's stamp.
+sees where the last one left the robot, and no frame that waited out a step, a motion, an
+instruction or a hold is stepped on: the pipeline acts on the freshest frame. An instruction
+(``--instruction`` or ``/instruction``) is given to ``Pipeline.instruct`` when the loop is free,
+stamped with the robot clock then, before the first frame of its task is taken (its language and
+re-analysis time are not part of a frame's latency).
 
 The task logic around the executive is the closed loop's (``replay.closed_loop``: confirm a seen
 target from its goal before the arm goes, discount places looked at in vain); what differs is that
@@ -50,6 +53,22 @@ if TYPE_CHECKING:
     from ..pipeline.core import Pipeline
 
 STATUS_PERIOD_S = 0.5  # wall seconds between status messages while nothing else happens
+CYCLES_KEPT = 20_000  # per-cycle timings kept for the result's percentiles (a long run stays bounded)
+
+
+@dataclass(frozen=True)
+class CycleTiming:
+    """Where one decision's latency went: the frame's age when taken (render, transport, sync), the
+    step, the executive, the wall time from the frame taken to its first /cmd_vel out (``in_node_s``:
+    the step, the executive and the rest of this process's work), and the frame stamp -> first
+    /cmd_vel latency (robot seconds; None if no command went out)."""
+
+    stamp_ns: int
+    age_s: float | None
+    step_s: float
+    decide_s: float
+    in_node_s: float | None
+    latency_s: float | None
 
 
 class LiveError(AptkError):
@@ -79,6 +98,11 @@ class LiveResult:
     metrics: RunMetrics
     entry: dict[str, Any]
     interrupted: bool = False
+
+
+def _pct(values, q: float) -> float | None:
+    v = [x for x in values if x is not None]
+    return float(np.percentile(np.asarray(v, float), q)) if v else None
 
 
 def world_from_json(text: str):
@@ -128,8 +152,11 @@ class PipelineNode:
         self._last_res: StepResult | None = None
         self._t0_ns: int | None = None
         self.task: TaskState | None = None
-        self.take_delays_s: list[float] = []
-        self.decide_s: list[float] = []  # the executive and the task logic, wall seconds
+        self.cycle_log: deque[CycleTiming] = deque(maxlen=CYCLES_KEPT)
+        self._age_s: float | None = None  # the frame being stepped on: its age when taken
+        self._taken_wall = 0.0  # perf_counter when it was taken
+        self._first_latency: float | None = None
+        self._first_wall: float | None = None  # perf_counter when its first command went out
         self.grasped: list[str | None] = []  # the object the robot's arm reported, one per ended task
         for topic in SUBSCRIBED:
             transport.subscribe(topic, self.latest.on_message)
@@ -155,6 +182,8 @@ class PipelineNode:
             "task": self.task.text if self.task else None, "tasks_done": sum(1 for t in self.metrics.tasks if t.time_s is not None),
             "cycles": self.metrics.frames, "dropped_frames": c.dropped_frames, "bad_messages": dict(c.bad),
             "held": self.gate.reason, "motion": self._last_motion,
+            "keyframes": len(self.pipe.map.keyframes) if self.pipe is not None else 0,
+            "keyframe_capacity": self.config.keyframe_capacity,
         }
         if res is not None:
             b = res.behavior
@@ -205,6 +234,7 @@ class PipelineNode:
             ex = Executive(pipe.grid, Controller(max_step_m=self.config.speed_limit_m_per_cycle), bumps=pipe.bumps)
             after_ns = -1
             done = 0
+            held = False
             while not stop.is_set():
                 if timeout_s is not None and time.monotonic() - t_wall0 > timeout_s:
                     self.events.append("timeout")
@@ -227,17 +257,25 @@ class PipelineNode:
                     self.state = hold
                     self._tick_status()
                     self.latest.wait(0.05)
+                    held = True
                     continue
+                if held:  # the frames that waited out the hold are old: the next one that comes
+                    held = False
+                    after_ns = max(after_ns, self.latest.now_ns() or after_ns)
+                if self.task is None:  # instruct first (language, re-analysis), then a frame newer than that
+                    self._start_task(pipe, pending.popleft(), self.latest.now_ns() or after_ns)
+                    after_ns = max(after_ns, self.latest.now_ns() or after_ns)
+                    continue
+                task = self.task
                 frame = self.latest.take(after_ns)
                 if frame is None:
                     self.latest.wait(0.02)
                     continue
                 taken = self.latest.now_ns()
-                if taken is not None:  # the frame's age when the pipeline got it (render, transport, partners)
-                    self.take_delays_s.append((taken - frame.stamp_ns) / 1e9)
+                self._taken_wall = time.perf_counter()
+                self._age_s = (taken - frame.stamp_ns) / 1e9 if taken is not None else None
                 if self._t0_ns is None:
                     self._t0_ns = frame.stamp_ns
-                task = self.task if self.task is not None else self._start_task(pipe, pending.popleft(), frame.stamp_ns)
                 self.state = "running"
                 after_ns = frame.stamp_ns
                 outcome = self._cycle(pipe, ex, task, frame)
@@ -272,6 +310,8 @@ class PipelineNode:
         ires = pipe.instruct(text, stamp_ns)
         if self.recorder is not None:  # logged at the stamp of the frame it precedes, so a replay applies it there
             self.recorder.write(TOPIC_INSTRUCTION, STRING, self.codec.msgs.string(text), stamp_ns)
+        if self._t0_ns is None:
+            self._t0_ns = stamp_ns
         rec = TaskRecord(text, start_s=self._rel_s(stamp_ns))
         self.metrics.tasks.append(rec)
         self.metrics.reanalysis_s += ires.reanalysis_s
@@ -289,8 +329,9 @@ class PipelineNode:
         self._last_res = res
         t0 = time.perf_counter()
         dec = decide(pipe, ex, task, res, frame)
-        self.decide_s.append(time.perf_counter() - t0)
+        decide_s = time.perf_counter() - t0
         self._last_motion = dec.status
+        self._first_latency, self._first_wall = None, None
 
         def report() -> None:  # once the first command is out: status, map and viewer cost no latency
             self.publish_status()
@@ -302,6 +343,9 @@ class PipelineNode:
                                      robot_pose=res.robot_pose or frame.base_pose)
 
         self._play(dec.commands, frame.stamp_ns, report)
+        in_node = None if self._first_wall is None else self._first_wall - self._taken_wall
+        self.cycle_log.append(CycleTiming(int(frame.stamp_ns), self._age_s, float(res.timings_s.get("cycle", 0.0)), decide_s,
+                                          in_node, self._first_latency))
         if dec.arm:
             return self._arm(res, task)
         if task.record.cycles >= self.config.max_cycles:
@@ -314,7 +358,8 @@ class PipelineNode:
         when a hold (stale, e-stop) cut it short."""
         first = True
         if not cmds:
-            self.gate.set(0.0, 0.0, cause_ns)
+            self._first_latency = self.gate.set(0.0, 0.0, cause_ns)
+            self._first_wall = time.perf_counter()
             started()
             return True
         for c in cmds:
@@ -322,8 +367,9 @@ class PipelineNode:
             if start is None:
                 started()
                 return False
-            self.gate.set(c.v_mps, c.w_radps, cause_ns if first else None)
+            lat = self.gate.set(c.v_mps, c.w_radps, cause_ns if first else None)
             if first:
+                self._first_latency, self._first_wall = lat, time.perf_counter()
                 started()
                 start = self.latest.now_ns() or start  # the time spent reporting is not taken from the motion
             first = False
@@ -374,6 +420,16 @@ class PipelineNode:
         self.publish_status({"task_result": {"text": task.text, "success": bool(ok), "time_s": round(time_s, 3),
                                              "grasped": grasped, "why": why}})
 
+    def cycle_timing(self) -> dict[str, Any]:
+        """p50 and p99 of each part of the decisions' latency (the newest CYCLES_KEPT cycles): the frame's
+        age when taken, the step, the executive, the latency, and the latency less the step (what the
+        live path adds to the pipeline's own time)."""
+        cyc = list(self.cycle_log)
+        parts = {"age_s": [c.age_s for c in cyc], "step_s": [c.step_s for c in cyc], "executive_s": [c.decide_s for c in cyc],
+                 "in_node_s": [c.in_node_s for c in cyc], "latency_s": [c.latency_s for c in cyc],
+                 "latency_less_step_s": [c.latency_s - c.step_s for c in cyc if c.latency_s is not None]}
+        return {"cycles": len(cyc), **{f"{k}_p{q}": _pct(v, q) for k, v in parts.items() for q in (50, 99)}}
+
     def run_info(self) -> dict:
         return {"config": self.config.to_dict(), "bounds": list(self.bounds), "sensing_range": self.sensing_range}
 
@@ -389,9 +445,12 @@ class PipelineNode:
                   "motion_s": self.metrics.motion_s, "distance_m": self.metrics.distance_m,
                   "latency_p50_s": float(np.percentile(lat, 50)) if len(lat) else None,
                   "latency_p99_s": float(np.percentile(lat, 99)) if len(lat) else None,
-                  "frame_age_at_take_p50_s": float(np.median(self.take_delays_s)) if self.take_delays_s else None,
-                  "executive_p50_s": float(np.median(self.decide_s)) if self.decide_s else None,
-                  "recorded_messages": self.recorder.messages if self.recorder else 0}
+                  "frame_age_at_take_p50_s": _pct([c.age_s for c in self.cycle_log], 50),
+                  "executive_p50_s": _pct([c.decide_s for c in self.cycle_log], 50),
+                  "cycle_timing": self.cycle_timing(),
+                  "recorded_messages": self.recorder.messages if self.recorder else 0,
+                  "keyframes": len(self.pipe.map.keyframes) if self.pipe is not None else 0,
+                  "keyframe_capacity": self.config.keyframe_capacity}
         extra: dict[str, Any] = {"grasped": list(self.grasped), "events": list(self.events)}
         if self.pipe is None:  # stopped before the pipeline was built
             return {"mode": self.config.mode, "source": {"kind": "live", "world": world, "dataset": None},

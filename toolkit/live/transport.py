@@ -9,7 +9,9 @@ Endpoints are Zenoh locators, ``tcp/127.0.0.1:7447``. The robot side is a Zenoh 
 its endpoint (as zenoh-bridge-ros2dds runs by default); the pipeline, viewers and tests are clients
 of it, so each reaches the others through the robot. Multicast and gossip scouting are off: nodes
 find each other only through the endpoints given, so tests on one machine never cross-talk. A client
-waits for its router to come up (``wait_s``) and reconnects by itself when the robot restarts.
+waits at most ``wait_s`` for its router (``aptk live run --connect-timeout``; an attempt that hangs on
+a host that drops packets or on a port that is not a Zenoh router's ends by then too) and reconnects
+by itself when the robot restarts.
 """
 
 from __future__ import annotations
@@ -71,6 +73,24 @@ class _ZenohRequest:
         self.query.drop()  # the final reply: the querier stops waiting
 
 
+def _open(zenoh, cfg, wait_s: float, where: str, router: bool):
+    """A client gives Zenoh the whole wait (``connect/timeout_ms``: Zenoh retries the endpoints and ends
+    every attempt by then, one that hangs on a silent listener or a dropped SYN included); a router
+    whose port is still held (a restarted robot) tries again until ``wait_s`` has passed."""
+    deadline = time.monotonic() + wait_s
+    while True:
+        try:
+            return zenoh.open(cfg)
+        except zenoh.ZError as e:
+            why = str(e).split(" at /")[0].strip()  # Zenoh appends its source location
+            if not router:
+                raise ConfigError(f"no Zenoh router answered at {where} within {wait_s:g} s ({why}); is `aptk live robot` "
+                                  "(or zenoh-bridge-ros2dds) running there? --connect-timeout sets the wait") from None
+            if time.monotonic() >= deadline:
+                raise ConfigError(f"cannot listen on {where} (tried for {wait_s:g} s): {why}") from None
+            time.sleep(0.3)
+
+
 class ZenohTransport:
     """A Zenoh session: a router on ``listen`` endpoints (the robot), or a client of ``connect`` ones."""
 
@@ -87,16 +107,11 @@ class ZenohTransport:
         cfg.insert_json5("scouting/gossip/enabled", "false")
         cfg.insert_json5("listen/endpoints", json.dumps([check_endpoint(e, "--listen") for e in listen]))
         cfg.insert_json5("connect/endpoints", json.dumps([check_endpoint(e, "--connect") for e in connect]))
-        deadline = time.monotonic() + wait_s
-        while True:  # a client cannot open without its router: wait for the robot to come up
-            try:
-                self.session = zenoh.open(cfg)
-                break
-            except zenoh.ZError as e:
-                if time.monotonic() >= deadline:
-                    where = ", ".join(list(listen) + list(connect))
-                    raise ConfigError(f"cannot open a Zenoh session on {where} (waited {wait_s:.0f} s): {e}") from None
-                time.sleep(0.3)
+        if not router:
+            cfg.insert_json5("connect/timeout_ms", str(max(1, int(wait_s * 1000))))
+            # tries within the wait, and after a robot restart, at most 1 s apart (Zenoh's default: 4 s)
+            cfg.insert_json5("connect/retry", "{period_init_ms: 250, period_max_ms: 1000, period_increase_factor: 2}")
+        self.session = _open(zenoh, cfg, float(wait_s), ", ".join(list(listen) + list(connect)), router)
         self.namespace = namespace
         self._pubs: dict[str, Any] = {}
         self._keep: list[Any] = []
