@@ -13,6 +13,7 @@ Run: .venv/bin/python -m bench.nlu_h2sl [--seeds 3] [--skip-example] [--skip-man
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -65,6 +66,7 @@ def manipulation(folds: int) -> dict:
     idle = subprocess.run([sys.executable, "-c", "import resource, numpy, scipy.sparse, torch; import toolkit.nlu.h2sl, toolkit.nlu.models; print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)"], capture_output=True, text=True, check=True)
     cv = cross_validate(es, folds=folds, seed=0, quiet=True)
     med = fresh["infer_median"]
+    ref = H2SL_MANIPULATION_REFERENCE
     return {
         "files": len(files), "examples_imported": len(es), "not_examples": not_examples, "import_seconds": round(import_s, 2),
         "symbol_kinds": sorted({s[0] for e in es for g in e.groundings.values() for s in g["symbols"]}),
@@ -76,8 +78,15 @@ def manipulation(folds: int) -> dict:
         "idle_process_rss_mb": round(float(idle.stdout.strip()), 1),
         "train_iterations": fresh["iterations"], "uncovered_gold_symbols": fresh["uncovered_gold_symbols"],
         "s_per_instruction_median": round(med, 5), "s_per_instruction_max": round(fresh["infer_max"], 5),
-        "speedup_vs_h2sl_inference": round(H2SL_MANIPULATION_REFERENCE["s_per_instruction_median"] / med, 1),
-        "h2sl_reference": H2SL_MANIPULATION_REFERENCE,
+        "speedup_vs_h2sl_inference": round(ref["s_per_instruction_median"] / med, 1),
+        "speedup_vs_h2sl_training": round(ref["train_seconds"] / fresh["train_seconds"], 1),
+        "speedup_vs_h2sl_training_cpu": round(ref["train_seconds"] / fresh["train_cpu_seconds"], 1),
+        "h2sl_reference": ref,
+        # issue 17: training under 60 s and 1 GB, inference at least 100x faster than h2sl's DCG
+        "targets": {"train_seconds_below": 60.0, "train_peak_mb_below": 1024.0, "inference_speedup_at_least": 100.0,
+                    "train_wall_met": fresh["train_seconds"] < 60.0, "train_cpu_met": fresh["train_cpu_seconds"] < 60.0,
+                    "train_peak_met": fresh["peak_rss_mb"] < 1024.0, "inference_met": ref["s_per_instruction_median"] / med >= 100.0},
+        "load_average_1min_at_start": round(os.getloadavg()[0], 2),
     }
 
 
@@ -103,8 +112,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"h2sl manipulation corpus: {m['examples_imported']} of {m['files']} files imported in {m['import_seconds']} s (not examples: {', '.join(m['not_examples'])})")
         print(f"  symbol kinds: {', '.join(m['symbol_kinds'])}")
         print(f"  5-fold held-out root accuracy {m['heldout_root_accuracy']:.1%} (complete {m['heldout_complete_accuracy']:.1%}); train on all, test on all {m['train_all_test_all_root_accuracy']:.1%}")
-        print(f"  training on all: {m['train_seconds_all']} s wall, {m['train_cpu_seconds_all']} s CPU, peak RSS {m['train_peak_rss_mb']:.0f} MB (a bare process with the imports: {m['idle_process_rss_mb']:.0f} MB)  (h2sl: 808 s, 1.9 GB)")
-        print(f"  inference per instruction: median {m['s_per_instruction_median'] * 1e3:.1f} ms, max {m['s_per_instruction_max'] * 1e3:.1f} ms ({m['speedup_vs_h2sl_inference']}x h2sl's 4.48 s)")
+        t = m["targets"]
+        print(f"  training on all: {m['train_seconds_all']} s wall, {m['train_cpu_seconds_all']} s CPU, peak RSS {m['train_peak_rss_mb']:.0f} MB "
+              f"(a bare process with the imports: {m['idle_process_rss_mb']:.0f} MB); h2sl: 808 s, 1.9 GB on its 114-example navigation corpus: "
+              f"{m['speedup_vs_h2sl_training']}x wall, {m['speedup_vs_h2sl_training_cpu']}x CPU")
+        print(f"    targets < 60 s: wall {'met' if t['train_wall_met'] else 'NOT met'}, CPU {'met' if t['train_cpu_met'] else 'NOT met'}; "
+              f"< 1 GB: {'met' if t['train_peak_met'] else 'NOT met'}  (1-min load average {m['load_average_1min_at_start']})")
+        print(f"  inference per instruction: median {m['s_per_instruction_median'] * 1e3:.1f} ms, max {m['s_per_instruction_max'] * 1e3:.1f} ms "
+              f"({m['speedup_vs_h2sl_inference']}x h2sl's 4.48 s; target 100x: {'met' if t['inference_met'] else 'NOT met'})")
     if args.skip_example:
         write_json_atomic(out, result)
         print(f"wrote {out}")

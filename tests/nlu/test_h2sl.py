@@ -39,10 +39,11 @@ def test_unsupported_symbol_names_file_and_element(tmp_path):
 def test_generic_mode_learns_the_examples(h2sl_dir):
     from toolkit.nlu.models import evaluate, train_model
 
-    es = import_dir(h2sl_dir)[:14]
+    es = import_dir(h2sl_dir)  # all 34: the model fits its own training data exactly
     model, info = train_model("symbols", es)
     assert info["uncovered_gold_symbols"] == 0
-    assert evaluate(model, "symbols", es)["root_accuracy"] == 1.0
+    r = evaluate(model, "symbols", es)
+    assert r["root_accuracy"] == 1.0 and r["complete_accuracy"] == 1.0
 
 
 def test_manipulation_corpus_imports_whole_and_round_trips(h2sl_manipulation_dir, tmp_path):
