@@ -9,32 +9,33 @@ from ..classes import CLASS_NAMES, CONTAINERS, SUPPORTS
 NEAR_DISTANCE = 1.0  # centre-to-centre horizontal distance, as toolkit.sim.world derives "near"
 ON_TOLERANCE = 0.10  # metres between a subject's bottom and a support's top
 
+_IS_CONTAINER = np.array([c in CONTAINERS for c in CLASS_NAMES], dtype=bool)
+_IS_SUPPORT = np.array([c in SUPPORTS for c in CLASS_NAMES], dtype=bool)
+
 
 def geometric_relations(mean: np.ndarray, extent: np.ndarray, classes: np.ndarray) -> list[tuple[int, str, int]]:
-    """(subject index, relation, reference index) for objects at ``mean`` (N, 3) with ``extent`` (N, 3)."""
+    """(subject index, relation, reference index) for objects at ``mean`` (N, 3) with ``extent`` (N, 3):
+    "inside" or "on" pairs first (a container's test wins over a support's), row by row, then "near"
+    for the pairs neither links. Vectorized over pairs (the mapping calls it every cycle per particle)."""
     n = len(mean)
-    out: list[tuple[int, str, int]] = []
     if n < 2:
-        return out
-    names = [CLASS_NAMES[c] for c in classes]
+        return []
+    mean = np.asarray(mean, dtype=float)
+    extent = np.asarray(extent, dtype=float)
+    cls = np.asarray(classes, dtype=int)
     d = mean[:, None, :2] - mean[None, :, :2]
     within = np.all(np.abs(d) <= extent[None, :, :2] / 2 + 0.02, axis=2)  # a's centre over b's footprint
-    linked: set[tuple[int, int]] = set()
-    for a in range(n):
-        for b in range(n):
-            if a == b or not within[a, b]:
-                continue
-            top_b = mean[b, 2] + extent[b, 2] / 2
-            bottom_a = mean[a, 2] - extent[a, 2] / 2
-            if names[b] in CONTAINERS and mean[a, 2] < top_b and extent[a, 2] < extent[b, 2]:
-                out.append((a, "inside", b))
-                linked.add((a, b))
-            elif names[b] in SUPPORTS and abs(bottom_a - top_b) < ON_TOLERANCE:
-                out.append((a, "on", b))
-                linked.add((a, b))
+    np.fill_diagonal(within, False)
+    top = mean[:, 2] + extent[:, 2] / 2  # of the reference b (columns)
+    bottom = mean[:, 2] - extent[:, 2] / 2  # of the subject a (rows)
+    inside = (within & _IS_CONTAINER[cls][None, :] & (mean[:, 2][:, None] < top[None, :])
+              & (extent[:, 2][:, None] < extent[:, 2][None, :]))
+    on = within & ~inside & _IS_SUPPORT[cls][None, :] & (np.abs(bottom[:, None] - top[None, :]) < ON_TOLERANCE)
+    linked = inside | on
+    out: list[tuple[int, str, int]] = [(int(a), "inside" if inside[a, b] else "on", int(b))
+                                       for a, b in zip(*np.nonzero(linked))]
     dist = np.hypot(d[..., 0], d[..., 1])
-    for a in range(n):
-        for b in range(n):
-            if a != b and dist[a, b] < NEAR_DISTANCE and (a, b) not in linked and (b, a) not in linked:
-                out.append((a, "near", b))
+    near = (dist < NEAR_DISTANCE) & ~linked & ~linked.T
+    np.fill_diagonal(near, False)
+    out += [(int(a), "near", int(b)) for a, b in zip(*np.nonzero(near))]
     return out
