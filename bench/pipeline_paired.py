@@ -7,7 +7,10 @@
 The issue's protocol is ``--worlds 0-19 --seeds 0 --compute husky-2019`` over all five families (200
 episodes). Each episode (family, world, seed, mode) is merged into
 bench/results/pipeline_paired[-TAG].json as it finishes, so the protocol can run in parts; the summary
-is recomputed over everything stored for the configuration. Targets (issue 14): both tasks >= 90% for
+is recomputed over everything stored for the configuration. Worlds run in order of their seed across the
+families (world 0 of every family, then world 1, ...), so a run cut short covers every family alike.
+The models are loaded once (``LoadedModels``: a snapshot, so a retraining mid-run cannot mix versions)
+and their hash is stored with each episode. Targets (issue 14): both tasks >= 90% for
 AP and EP in every family; median paired AP/EP first-task time <= 0.6 indoors, <= 0.5 outdoors, the
 interval's upper end below 1.
 """
@@ -21,7 +24,7 @@ from pathlib import Path
 
 from toolkit.atomic import write_json_atomic
 from toolkit.config import RunConfig
-from toolkit.replay.closed_loop import run_closed_loop
+from toolkit.replay.closed_loop import LoadedModels, run_closed_loop
 from toolkit.replay.paired import pair_summary
 from toolkit.sim.generate import ENVIRONMENT, TEMPLATES, generate_world
 from bench.pipeline_generated import seeds_of
@@ -87,8 +90,14 @@ def main(argv=None) -> int:
     if not args.summary:
         cmd = "python -m bench.pipeline_paired " + " ".join(argv if argv is not None else __import__("sys").argv[1:])
         doc.setdefault("commands", []).append(cmd)  # the protocol may be run in parts
-    for fam in args.families:
-        for wseed in seeds_of(args.worlds):
+    models = LoadedModels.load() if args.families else None
+    if models is not None:
+        doc.setdefault("models", [])
+        if models.version not in doc["models"]:
+            doc["models"].append(models.version)
+        print(f"models {models.version}", flush=True)
+    for wseed in seeds_of(args.worlds):
+        for fam in args.families:
             world = generate_world(wseed, fam)
             n = args.particles or (20 if world.environment == "outdoor" else 10)
             for seed in seeds_of(args.seeds):
@@ -100,18 +109,20 @@ def main(argv=None) -> int:
                         continue
                     cfg = RunConfig(mode=mode, particles=n, seed=seed, compute=args.compute,
                                     commitment=not args.no_commitment, depth_obstacles=not args.no_depth_obstacles)
-                    t0 = time.perf_counter()
-                    run = run_closed_loop(world, cfg)
+                    t0, c0 = time.perf_counter(), time.process_time()
+                    assert models is not None
+                    run = run_closed_loop(world, cfg, pipeline_factory=models.pipeline_factory())
                     t = run.entry["table1"]
                     doc["episodes"][ek] = {
                         "config_key": key, "family": fam, "world": world.name, "world_seed": wseed, "seed": seed,
                         "mode": mode, "table1": t, "counts": run.entry["counts"], "clock": run.entry["clock"]["name"],
-                        "ledger": run.ledger(), "wall_s": time.perf_counter() - t0}
+                        "ledger": run.ledger(), "wall_s": time.perf_counter() - t0,
+                        "cpu_s": time.process_time() - c0, "models": models.version}
                     ft, st = t["first_task_time_s"], t["second_task_time_s"]
                     row.append(f"{mode.upper()} {'ok ' if t['first_task_success'] and t['second_task_success'] else 'FAIL'} "
                                f"{'-' if ft is None else f'{ft:.0f}'}+{'-' if st is None else f'{st:.0f}'} s "
                                f"({run.entry['counts']['cycles']} cyc, {run.entry['counts']['bumps']} bumps, "
-                               f"{time.perf_counter() - t0:.0f} s wall)")
+                               f"{time.perf_counter() - t0:.0f} s wall, {time.process_time() - c0:.0f} s CPU)")
                     write_json_atomic(out, doc)
                 print(f"{fam:15s} world {wseed:2d} seed {seed}: " + "; ".join(row), flush=True)
     doc.setdefault("summaries", {})[key] = summarize(doc["episodes"], key)

@@ -43,7 +43,7 @@ def test_both_tasks_end_at_their_true_targets_and_the_clock_adds_up():
     # Task times are simulated time: motion, cycle wall time and the arm action, all from the sim clock.
     total = sim.clock_ns / 1e9
     assert math.isclose(t1.time_s + t2.time_s, total, rel_tol=1e-6)
-    assert out.metrics.motion_s > 0 and t1.time_s > out.metrics.motion_s * 0.3
+    assert out.metrics.motion_s > 0 and t1.time_s + t2.time_s > out.metrics.motion_s  # motion, plus cycles and arm
     # 0.3 m per cycle at most: the distance covered is bounded by cycles * 0.3
     assert out.metrics.distance_m <= 0.3 * out.metrics.frames + 1e-6
     table = out.entry["table1"]

@@ -9,18 +9,32 @@ the lidar plane), follows the path with the speed-limited controller and reports
 - ``arrived``: at the goal of a seen target (the task can end there);
 - ``exploring``: no behavior to pursue; it turns in place to see more;
 - ``blocked``: it bumped into unseen things ``STALLS_TO_GIVE_UP`` times on the way to this goal and is
-  not within ``NEAR_ENOUGH_M`` of it (within, it counts as at the goal): the caller should have the
-  pipeline pick another viewpoint (``Pipeline.mark_looked``);
+  not within ``NEAR_ENOUGH_M`` of it (within, it counts as at the goal), or it found no path to it
+  ``NO_PATH_TO_GIVE_UP`` cycles in a row: the caller should have the pipeline pick another viewpoint
+  (``Pipeline.mark_looked``);
+- ``no_path``: no path to the goal even squeezing past obstacles at the body's half width; it turns in
+  place to see more, and after ``NO_PATH_TO_FORGET`` such cycles forgets the remembered bumps (they may
+  be what walls it in: a bump is placed from a pose estimate that can be off);
 - ``recovering``: it commanded motion but odometry shows it did not move or turn (or it has been
   ``moving`` for ``PROGRESS_WINDOW`` cycles without ``MIN_PROGRESS_M`` of headway) (a collision with
-  something the lidar and the detectors do not see, e.g. a can on the floor): it marks a small obstacle
-  where the front of the robot was heading, backs off and turns, and plans around the mark from then on.
+  something the lidar and the detectors do not see, e.g. a can on the floor): it marks small obstacles
+  across the front of the robot, backs off the way it came, then turns, and plans around the marks.
+
+Paths keep ``CLEARANCE_M`` from obstacles where they can (the Husky's corners reach 0.6 m from its
+centre when it turns, so a path at the planning radius grazes door frames), and fall back to the
+planning radius, then to the body's half width.
+
+Verification (``verify_target``): at a seen target the frame confirms, the caller may ask for a second
+look from another side before acting: the executive then drives to a stand-off rotated by
+``VERIFY_ANGLE_RAD`` about the target (the first reachable of a few), while the behavior still targets
+the same object, and reports ``arrived`` there. A detector's false positive on some other object is
+rarely repeated from a different side; a real target is.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Iterable
 
@@ -30,13 +44,22 @@ from ..messages import Behavior, WorldObject
 from ..transforms import Transform
 from .astar import astar, nearest_free, smooth
 from .controller import Command, Controller
+from .goals import SIGHT_MARGIN_M, in_sight
 from .grid import ROBOT_RADIUS_M, OccupancyGrid
 
 LOOK_SWEEP_RAD = math.radians(25)
 STALLS_TO_GIVE_UP = 4  # collisions on the way to one goal before settling for near enough, or giving it up
 NEAR_ENOUGH_M = 1.0
 HALF_WIDTH_M = 0.35  # the Husky's half width (0.67 m wide): the tightest clearance a path may keep
-MAX_BUMPS = 12
+MAX_BUMPS = 24  # bump marks remembered (three per collision; the oldest are forgotten)
+BUMP_AHEAD_M = 0.55  # a forward collision is marked across the front: this far ahead of the centre,
+BUMP_LATERAL_M = (0.0, 0.25, -0.25)  # at these offsets to either side
+BACK_OFF_M = 0.4  # the first escape retraces this much of the way the robot came
+CLEARANCE_M = 0.55  # preferred distance of a path's centre line from obstacles
+NO_PATH_TO_FORGET = 2
+NO_PATH_TO_GIVE_UP = 4
+VERIFY_ANGLE_RAD = math.radians(40)
+VERIFY_KEEP_M = 1.0  # the behavior's target within this of the verified one counts as the same
 PROGRESS_WINDOW = 8  # cycles of "moving" that must get the robot at least MIN_PROGRESS_M from where it was
 MIN_PROGRESS_M = 0.4  # remembered collision spots (the oldest are forgotten: the robot may have been wrong)
 
@@ -67,11 +90,24 @@ class Motion:
         return float(sum(c.dt_s for c in self.commands))
 
 
+@dataclass(frozen=True)
+class Verification:
+    """A second look at a seen target: where it is, its class, where the first confirmation was seen
+    from, and the other viewpoint (None: none reachable, the first view has to do)."""
+
+    target_xy: tuple[float, float]
+    class_name: str
+    viewpoint: tuple[float, float]
+    goal: tuple[float, float, float] | None
+    hits: int = 0  # frames at the second viewpoint that confirmed the target
+
+
 @dataclass
 class Executive:
     grid: OccupancyGrid
     controller: Controller = field(default_factory=Controller)
-    arrive_tol_m: float = 0.3
+    arrive_tol_m: float = 0.3  # at the goal when the path's end (the goal, or the free cell nearest it) is
+    settle_tol_m: float = 0.12  # this near: a ball in a box is in view only from about 1.5 to 1.9 m away
     robot_radius_m: float = ROBOT_RADIUS_M
     _looks: int = 0
     _last_target: tuple | None = None
@@ -82,7 +118,9 @@ class Executive:
     _target_stalls: int = 0
     _moving_cycles: int = 0
     _recent: list = field(default_factory=list)
+    _no_path: int = 0
     bumps: list = field(default_factory=list)  # may be shared with the pipeline, so goals avoid them too
+    verification: Verification | None = None
 
     def plan(self, start_xy: tuple[float, float], goal_xy: tuple[float, float],
              objects: Iterable[WorldObject] = (), *, radius_m: float | None = None,
@@ -105,6 +143,8 @@ class Executive:
         return pts
 
     def act(self, pose: Transform, behavior: Behavior | None, objects: Iterable[WorldObject] = ()) -> Motion:
+        objects = list(objects)
+        behavior = self._verifying(behavior, objects)
         x, y, yaw = pose.translation[0], pose.translation[1], pose.yaw
         self._recent.append((x, y))
         del self._recent[:-PROGRESS_WINDOW]
@@ -117,9 +157,10 @@ class Executive:
             return self._emit(Motion(MotionStatus.RECOVERING, self._recovery()), 0.05, 0.1)
         if self._check_stall((x, y, yaw)):
             if self._expected_move > 0:  # it hit something ahead: remember it as an obstacle
-                bx, by = x + 0.6 * math.cos(yaw), y + 0.6 * math.sin(yaw)
-                self.bumps.append((bx, by))  # kept apart from the grid: lidar beams pass over it
-                del self.bumps[:-MAX_BUMPS]
+                c, s = math.cos(yaw), math.sin(yaw)
+                for off in BUMP_LATERAL_M:  # where along the front is not known: mark all of it
+                    self.bumps.append((x + BUMP_AHEAD_M * c - off * s, y + BUMP_AHEAD_M * s + off * c))
+                del self.bumps[:-MAX_BUMPS]  # kept apart from the grid: lidar beams pass over it
             return self._emit(Motion(MotionStatus.RECOVERING, self._recovery()), 0.05, 0.1)
         if behavior is None or behavior.goal is None:
             self._last_target = None
@@ -132,17 +173,28 @@ class Executive:
             self._target_stalls = 0
             self._last_target = key
         d_goal = math.hypot(gx - x, gy - y)
-        if d_goal <= self.arrive_tol_m or (self._target_stalls >= STALLS_TO_GIVE_UP and d_goal <= NEAR_ENOUGH_M):
+        if d_goal <= self.settle_tol_m or (self._target_stalls >= STALLS_TO_GIVE_UP and d_goal <= NEAR_ENOUGH_M):
             return self._at_goal(pose, behavior)  # there, or as near as the clutter lets it get
         if self._target_stalls >= STALLS_TO_GIVE_UP:
             self._target_stalls = 0
             return self._emit(Motion(MotionStatus.BLOCKED, (), (), behavior.goal), 0.0)
         target_id = behavior.target
         obstacles = [o for o in objects if o.id != target_id and not o.is_predicted]
-        path = self.plan((x, y), (gx, gy), obstacles)
-        if path is None:  # squeeze: the body's half width, no remembered bumps
-            path = self.plan((x, y), (gx, gy), obstacles, radius_m=HALF_WIDTH_M, use_bumps=False)
+        path = self.plan((x, y), (gx, gy), obstacles, radius_m=CLEARANCE_M)
         if path is None:
+            path = self.plan((x, y), (gx, gy), obstacles)
+        if path is None:  # squeeze: the body's half width (bumps are real collisions: still avoided)
+            path = self.plan((x, y), (gx, gy), obstacles, radius_m=HALF_WIDTH_M)
+        if path is not None and d_goal <= self.arrive_tol_m and math.dist((x, y), path[-1]) <= self.settle_tol_m:
+            return self._at_goal(pose, behavior)  # the goal's own cell is blocked: the nearest free one it is
+        if path is None:
+            self._no_path += 1
+            if self._no_path >= NO_PATH_TO_GIVE_UP:
+                self._no_path = 0
+                self._target_stalls = 0
+                return self._emit(Motion(MotionStatus.BLOCKED, (), (), behavior.goal), 0.0)
+            if self._no_path >= NO_PATH_TO_FORGET:
+                self.bumps.clear()  # in place: the pipeline's policy shares the list
             turn = self.controller.turn(yaw, yaw + math.pi / 4)
             return self._emit(Motion(MotionStatus.NO_PATH, tuple(turn), (), behavior.goal), 0.0, math.pi / 4)
         cmds, end, arrived = self.controller.follow((x, y, yaw), path, goal_yaw=gyaw, arrive_tol_m=0.05)
@@ -170,13 +222,57 @@ class Executive:
         back, fwd = Command(-v, 0.0, 0.25 / v), Command(v, 0.0, 0.15 / v)
         left, right = Command(0.0, w, (math.pi / 3) / w), Command(0.0, -w, (math.pi / 3) / w)
         small = (Command(-v, 0.0, 0.08 / v), Command(v, 0.0, 0.08 / v), Command(0.0, w, 0.3 / w), Command(0.0, -w, 0.3 / w))
-        moves = [(back, left), (back, right), (fwd, left), (fwd, right), small]
+        retrace = (Command(-v, 0.0, BACK_OFF_M / v),)  # straight back: where it just came from was free
+        moves = [retrace, (back, left), (back, right), (fwd, left), (fwd, right), small]
         return moves[(self._stalls - 1) % len(moves)]
 
     def reset_target(self) -> None:
         self._looks = 0
         self._target_stalls = 0
         self._last_target = None
+        self._no_path = 0
+        self.verification = None
+
+    def verify_target(self, pose: Transform, target: WorldObject, objects: Iterable[WorldObject] = ()) -> Verification:
+        """Start a second look at ``target`` (seen, confirmed from ``pose``): the first reachable
+        viewpoint at the same distance, rotated by +-1 then +-2 ``VERIFY_ANGLE_RAD`` about the target."""
+        x, y = float(pose.translation[0]), float(pose.translation[1])
+        tx, ty = float(target.position[0]), float(target.position[1])
+        r, a0 = math.hypot(x - tx, y - ty), math.atan2(y - ty, x - tx)
+        obstacles = [o for o in objects if o.id != target.id and not o.is_predicted]
+        goal = None
+        walls = self.grid.walls()
+        near = 0.5 * math.hypot(target.size[0], target.size[1]) + SIGHT_MARGIN_M
+        for k in (1, -1, 2, -2):
+            a = a0 + k * VERIFY_ANGLE_RAD
+            gx, gy = tx + r * math.cos(a), ty + r * math.sin(a)
+            if not self.grid.is_free(gx, gy) or not in_sight(self.grid, walls, (gx, gy), (tx, ty), near):
+                continue
+            path = self.plan((x, y), (gx, gy), obstacles)
+            if path is not None and math.dist(path[-1], (gx, gy)) < 0.3:
+                goal = (gx, gy, math.atan2(ty - gy, tx - gx))
+                break
+        self.verification = Verification((tx, ty), target.class_name, (x, y), goal)
+        return self.verification
+
+    def _verifying(self, behavior: Behavior | None, objects: list[WorldObject]) -> Behavior | None:
+        """The behavior with the verification viewpoint as its goal while it targets the object being
+        verified; a behavior for anything else ends the verification."""
+        v = self.verification
+        if v is None or behavior is None:
+            return behavior
+        target = next((o for o in objects if o.id == behavior.target), None)
+        same = (not behavior.target_is_predicted and behavior.target_class == v.class_name and target is not None
+                and math.dist(target.position[:2], v.target_xy) < VERIFY_KEEP_M)
+        if not same:
+            self.verification = None
+            return behavior
+        return replace(behavior, goal=v.goal) if v.goal is not None else behavior
+
+    def verification_unreachable(self) -> None:
+        """The second viewpoint could not be reached: the first view has to do."""
+        if self.verification is not None:
+            self.verification = replace(self.verification, goal=None)
 
     @property
     def looks(self) -> int:
@@ -200,6 +296,8 @@ class Executive:
     def _emit(self, m: Motion, expected_move: float, expected_turn: float = 0.0) -> Motion:
         if m.status is not MotionStatus.MOVING:
             self._moving_cycles = 0
+        if m.status not in (MotionStatus.NO_PATH, MotionStatus.RECOVERING):  # a path, or a new goal
+            self._no_path = 0
         self._expected_move = expected_move
         self._expected_turn = expected_turn
         return m

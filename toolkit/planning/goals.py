@@ -6,7 +6,9 @@ high enough to look over the box's wall. The goal puts the target at ``VIEW_FRAC
 from the optical axis to the image's bottom row: steep enough to see into a box, with margin below.
 The stand-off follows from the mount (``ViewGeometry.from_mount``) and the target's height.
 Candidates on a circle around the target are kept when the inflated grid leaves them free; the one
-nearest the robot wins (ties broken by angle, deterministically).
+nearest the robot wins (ties broken by angle, deterministically). Spots from which the lidar grid shows
+a wall or cabinet between the camera and the target (``in_sight``) count only when no spot has a
+clear line of sight: in a building the nearest spot on the circle is often in the next room.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ KEEP_RATIO = 1.3  # the goal kept for a target stays while its path is at most t
 KEEP_SLACK_M = 1.0  # plus this much: the goal does not jump sides as each step's path lengths shift
 AVOID_RADIUS_M = 0.8
 VIEW_FRACTION = 0.8
+SIGHT_MARGIN_M = 0.35  # the line of sight is checked up to this far beyond the target's footprint
 
 
 @dataclass(frozen=True)
@@ -74,8 +77,13 @@ def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: Occupanc
     tx, ty = float(target.position[0]), float(target.position[1])
     rad = goal_radius(target, view)
     toward = math.atan2(robot_xy[1] - ty, robot_xy[0] - tx)  # the side facing the robot first
+    near = 0.5 * math.hypot(target.size[0], target.size[1]) + SIGHT_MARGIN_M  # its own container or support
+    walls = grid.walls() if grid is not None else None
+    has_walls = walls is not None and bool(walls.any())
     best = None
-    for scale in (1.0, 1.2, 1.45):
+    for scale, sight in ((sc, s) for s in ((True, False) if has_walls else (False,)) for sc in (1.0, 1.2, 1.45)):
+        if best is not None:
+            break
         for k in range(CANDIDATES):
             a = toward + 2 * math.pi * k / CANDIDATES
             gx, gy = tx + scale * rad * math.cos(a), ty + scale * rad * math.sin(a)
@@ -95,18 +103,38 @@ def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: Occupanc
                     d = float(reach[cell]) * grid.resolution
             if any(math.hypot(gx - ax, gy - ay) < AVOID_RADIUS_M for ax, ay in avoid):
                 continue
+            if sight and walls is not None and not in_sight(grid, walls, (gx, gy), (tx, ty), near):
+                continue
             if best is None or d < best[0] - 1e-9:
                 best = (d, gx, gy)
-        if best is not None:
-            break
     if best is None:  # nothing free around it (grid still empty near it): the side facing the robot
         gx, gy = tx + rad * math.cos(toward), ty + rad * math.sin(toward)
     else:
         gx, gy = best[1], best[2]
         kd = _kept_distance(keep, (tx, ty), rad, robot_xy, grid, blocked, reach, avoid)
+        if (kd is not None and keep is not None and walls is not None and in_sight(grid, walls, (gx, gy), (tx, ty), near)
+                and not in_sight(grid, walls, keep, (tx, ty), near)):
+            kd = None  # a wall came up between the kept spot and the target
         if keep is not None and kd is not None and kd <= KEEP_RATIO * best[0] + KEEP_SLACK_M:
             gx, gy = keep
     return gx, gy, math.atan2(ty - gy, tx - gx)
+
+
+def in_sight(grid: OccupancyGrid, walls: np.ndarray, spot: tuple[float, float], target: tuple[float, float],
+             near_m: float) -> bool:
+    """No occupied lidar cell (``OccupancyGrid.walls``) on the segment from ``spot`` to within ``near_m``
+    of ``target`` (the target's own container or table may stand there)."""
+    dx, dy = target[0] - spot[0], target[1] - spot[1]
+    length = math.hypot(dx, dy) - near_m
+    if length <= 0:
+        return True
+    n = int(length / (0.5 * grid.resolution)) + 1
+    t = np.linspace(0.0, length / math.hypot(dx, dy), n)
+    xs, ys = spot[0] + t * dx, spot[1] + t * dy
+    c = ((xs - grid.bounds[0]) / grid.resolution).astype(np.int64)
+    r = ((ys - grid.bounds[1]) / grid.resolution).astype(np.int64)
+    ok = (c >= 0) & (c < grid.width) & (r >= 0) & (r < grid.height)
+    return not bool(walls[r[ok], c[ok]].any())
 
 
 def _kept_distance(keep, target_xy, rad, robot_xy, grid, blocked, reach, avoid) -> float | None:

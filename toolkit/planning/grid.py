@@ -127,6 +127,10 @@ class OccupancyGrid:
     def occupied(self) -> np.ndarray:
         return (self.logodds > OCC_THRESHOLD) | (self.depth_logodds > OCC_THRESHOLD)
 
+    def walls(self) -> np.ndarray:
+        """Cells the lidar's plane (0.30 m) finds occupied: walls, cabinets, what the camera cannot see past."""
+        return self.logodds > OCC_THRESHOLD
+
     def known_free(self) -> np.ndarray:
         return self.logodds < -OCC_THRESHOLD
 

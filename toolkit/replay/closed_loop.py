@@ -8,7 +8,11 @@ profile's model of the robot's computer, ``RunConfig.compute``), then the motion
 An instruction's own processing (language, re-analysis of past frames) is charged the same way.
 
 A task ends when the executive is at the goal of a seen (not hypothesized) target that the frame
-confirms (``_confirmed``). Grading the arrival (``_Episode.grade_arrival``): retrieve and pickup then
+confirms (``_confirmed``), from two viewpoints at least ``VERIFY_BASELINE_M`` apart: after the first
+confirmation the executive drives to a second stand-off on another side of the target
+(``Executive.verify_target``) and the arm goes only if the frame there confirms it too. A detector
+that fires on some other object from one side (a ball detector on a can) rarely does from the other;
+when the second viewpoint cannot be reached the first view has to do. Grading the arrival (``_Episode.grade_arrival``): retrieve and pickup then
 simulate the arm (no arm dynamics are modelled, ``arm_time_s``): the goal is a camera stand-off,
 beyond the UR5's reach (0.85 m from its mount 0.30 m ahead of base_link), so the robot first creeps
 straight ahead until the target is ``GRASP_DISTANCE_M`` from base_link (that distance at
@@ -30,7 +34,7 @@ from typing import Any, Callable, Protocol
 from ..config import RunConfig
 from ..messages import Frame, StepResult, WorldObject
 from ..planning.controller import Command, Controller
-from ..planning.executive import Executive, Motion, MotionStatus
+from ..planning.executive import VERIFY_KEEP_M, Executive, Motion, MotionStatus
 from ..progress import progress_bar
 from ..transforms import Transform
 from .compute import Clock, clock_for
@@ -48,6 +52,8 @@ CONFIRM_TRIES = 3  # arrivals at a seen target that the frame does not show befo
 CONFIRM_RADIUS_M = 0.5
 CONFIRM_EXISTENCE = 0.8  # the arm goes only for a target the map believes real this surely,
 CONFIRM_DETECTIONS = 3  # detected in at least this many frames (one strong false positive is not enough)
+VERIFY_BASELINE_M = 0.6  # the two confirming viewpoints at least this far apart
+VERIFY_HITS = 1  # frames at the second viewpoint that must confirm it (of CONFIRM_TRIES arrivals)
 LOOK_RAD = (0.0, 0.3, -0.3)
 MAX_LOOKS = 6  # cycles spent looking at one hypothesized target before its place is discounted
 
@@ -178,13 +184,44 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
     ``CONFIRM_TRIES`` the place is discounted; a hypothesized target looked at for ``MAX_LOOKS`` cycles,
     or a blocked goal, is given up (its place discounted)."""
     arrived = motion.status is MotionStatus.ARRIVED and res.behavior is not None
-    if arrived and _confirmed(res, frame, robot, pipe.best):
-        return TaskStep(motion, unconfirmed, True)
     warnings: list[str] = []
+    if arrived and _confirmed(res, frame, robot, pipe.best):
+        assert pipe.best is not None
+        v, t = ex.verification, pipe.best.target
+        same = (v is not None and v.class_name == t.class_name
+                and math.dist(v.target_xy, (float(t.position[0]), float(t.position[1]))) < VERIFY_KEEP_M)
+        if same and v is not None and v.goal is None:
+            ex.verification = None
+            return TaskStep(motion, unconfirmed, True)
+        if same and v is not None and math.dist(v.viewpoint, robot.translation[:2]) >= VERIFY_BASELINE_M:
+            if v.hits + 1 >= VERIFY_HITS:
+                ex.verification = None
+                return TaskStep(motion, unconfirmed, True)
+            ex.verification = replace(v, hits=v.hits + 1)
+            yaw = robot.yaw + _turned_by(motion)  # the next frame from a slightly different bearing
+            turn = ex.controller.turn(yaw, yaw + LOOK_RAD[1 + v.hits % 2] / 2)
+            return TaskStep(replace(motion, status=MotionStatus.CONFIRMING, commands=motion.commands + tuple(turn)),
+                            unconfirmed, False)
+        if not same:  # the first confirmation: look again from another side before the arm goes
+            top = pipe.top_world()
+            v = ex.verify_target(robot, t, top.objects if top else ())
+            if v.goal is None:
+                ex.verification = None
+                return TaskStep(motion, unconfirmed, True)
+            warnings.append(f"{t.class_name} at ({t.position[0]:.1f}, {t.position[1]:.1f}) confirmed; "
+                            f"second look from ({v.goal[0]:.1f}, {v.goal[1]:.1f})")
+        else:  # back at the first viewpoint (the second was left): it has to do
+            ex.verification_unreachable()
+        return TaskStep(replace(motion, status=MotionStatus.CONFIRMING), 0, False, tuple(warnings))
+    if motion.status is MotionStatus.BLOCKED and ex.verification is not None and ex.verification.goal is not None:
+        ex.verification_unreachable()  # the second viewpoint, not the target, is out of reach
+        return TaskStep(replace(motion, status=MotionStatus.CONFIRMING), unconfirmed, False,
+                        ("second viewpoint out of reach: the first view has to do",))
     if arrived:
         unconfirmed += 1
         if unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
             pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2])
+            ex.verification = None  # a place given up is not being verified any more
             unconfirmed = 0
             t = pipe.best.target
             warnings.append(f"{t.class_name} at ({t.position[0]:.1f}, {t.position[1]:.1f}) not confirmed from its goal")
@@ -353,6 +390,56 @@ class _Episode:
                   "target_switches": self.switches}
         return run_entry("closed_loop", self.config, m, pipe, world=self.world.name, counts=counts,
                          clock=self.clock.describe())
+
+
+@dataclass(frozen=True)
+class LoadedModels:
+    """The trained language models and detector bank, loaded once for many episodes (a benchmark's):
+    each ``Pipeline`` would otherwise open all its ONNX sessions and run them once (its warm-up),
+    seconds per episode. The stages keep no state between episodes (the bank's thread pool is
+    re-opened after ``close``), so an episode runs exactly as with freshly loaded models.
+    ``snapshot`` copies the model folders first, so a retraining that rewrites them mid-run cannot mix
+    two versions into one benchmark; ``version`` hashes what was loaded."""
+
+    grounder: Any
+    bank: Any
+    version: str
+
+    @classmethod
+    def load(cls, snapshot: bool = True) -> "LoadedModels":
+        import shutil
+        import tempfile
+        from pathlib import Path
+
+        from ..nlu.grounder import Grounder
+        from ..perception.bank import DetectorBank
+        from ..sweep.keys import KEY_CHARS, model_dirs, tree_hash
+
+        nlu_dir, det_dir = model_dirs()
+        root = Path(tempfile.mkdtemp(prefix="aptk-models-")) if snapshot else None
+        try:
+            if root is not None:
+                nlu_dir = Path(shutil.copytree(nlu_dir, root / "nlu"))
+                det_dir = Path(shutil.copytree(det_dir, root / "detectors"))
+            files = [(f"{d.name}/{p.relative_to(d)}", p) for d in (nlu_dir, det_dir) for p in d.rglob("*") if p.is_file()]
+            version = tree_hash(files)[:KEY_CHARS]  # as sweep keys hash the model folders
+            bank = DetectorBank.load(det_dir)
+            for name in bank.names:  # open every session now: they live on without the snapshot's files
+                bank.get(name).session
+            return cls(Grounder.load(nlu_dir), bank, version)
+        finally:
+            if root is not None:
+                shutil.rmtree(root, ignore_errors=True)
+
+    def pipeline_factory(self) -> Callable:
+        """A ``run_closed_loop`` factory building the default pipeline around these models."""
+        from ..pipeline.core import Pipeline
+
+        def factory(config: RunConfig, world, view):
+            return Pipeline(config, world.bounds, sensing_range=config.sensing_range_m or world.sensing_range, view=view,
+                            grounder=self.grounder, bank=self.bank)
+
+        return factory
 
 
 def run_closed_loop(world, config: RunConfig, *, pipeline_factory: Callable | None = None, logger=None,
