@@ -174,17 +174,19 @@ def test_training_with_mining_is_reproducible(tmp_path):
 
 def test_cli_eval_reports_the_outside_set_and_records_calibrations_fitted_elsewhere(tiny_outside, tmp_path, capsys):
     from toolkit.perception.bank import DetectorBank
-    from toolkit.perception.train import SMOKE_CONFIG, train_bank
+    from toolkit.perception.train import GENERAL_CLASSES, SMOKE_CONFIG, train_bank
 
     folder, _, _ = tiny_outside
     out = tmp_path / "bank"
-    train_bank(out, ["ball", "box"], general=False, cfg=SMOKE_CONFIG, train_spec=D.SMOKE, quiet=True, log=lambda *a: None)
+    train_bank(out, ["ball", "box"], general=True, cfg=SMOKE_CONFIG, train_spec=D.SMOKE, quiet=True, log=lambda *a: None)
     rc = main(["perception", "eval", "--bank", str(out / "bank.yaml"), "--smoke", "--outside", str(folder), "--json"])
     assert rc == 0
     r = json.loads(capsys.readouterr().out)
     o = r["outside"]
     assert o["data"]["worlds"] == ["kitchen.yaml"] and o["false_positives_per_frame"] >= 0
-    assert set(o["classes"]) == {"ball", "box"} and "false_on" in o["classes"]["ball"]
+    assert o["classes"]["ball"]["detector"] == "ball" and "false_on" in o["classes"]["ball"]
+    assert o["classes"]["mug"]["detector"] == "general"  # no per-class mug detector here
+    assert set(o["multi_class"]["general"]) == set(GENERAL_CLASSES)  # the general detector outside, per class
     assert "precision" in r["classes"]["box"] and "calibration" not in r
     rc = main(["perception", "eval", "--bank", str(out / "bank.yaml"), "--smoke", "--outside", str(folder), "--record"])
     assert rc == 0
@@ -192,6 +194,8 @@ def test_cli_eval_reports_the_outside_set_and_records_calibrations_fitted_elsewh
     assert "out-of-generator set outside" in text and "calibrations fitted on smoke-calib" in text
     meta = json.loads((out / "ball.json").read_text())
     assert meta["metrics"]["calibration_data"]["name"] == "smoke-calib" and "outside" in meta["metrics"]
+    meta = json.loads((out / "general.json").read_text())
+    assert set(meta["metrics"]["outside"]["per_class"]) == set(GENERAL_CLASSES)
     from toolkit.perception.report import THRESHOLD_GRID
 
     bank = DetectorBank.load(out / "bank.yaml")  # loads with what was written

@@ -46,6 +46,15 @@ def test_training_is_reproducible_from_seeds(smoke_bank, tmp_path):
     assert (tmp_path / "ball.onnx").read_bytes() == (out / "ball.onnx").read_bytes()
 
 
+def test_general_among_the_classes_trains_the_multi_class_detector_alone(smoke_bank, tmp_path):
+    out, _ = smoke_bank
+    res = train_bank(tmp_path, ["general"], general=False, cfg=SMOKE_CONFIG, train_spec=D.SMOKE, quiet=True,
+                     log=lambda *a: None)
+    assert [r.name for r in res] == ["general"]
+    assert (tmp_path / "general.onnx").read_bytes() == (out / "general.onnx").read_bytes()
+    assert DetectorBank.load(tmp_path / "bank.yaml").names == ("general",)
+
+
 def test_unknown_class_is_a_clear_error(tmp_path):
     from toolkit.errors import PerceptionError
 

@@ -15,7 +15,7 @@ def register(sub) -> None:
     ps = p.add_subparsers(dest="perception_command", metavar="SUBCOMMAND")
 
     t = ps.add_parser("train", help="render training data (cached) and train the bank's detectors")
-    t.add_argument("--classes", nargs="+", metavar="CLASS", help="per-class detectors to train (default: all 20)")
+    t.add_argument("--classes", nargs="+", metavar="CLASS", help="per-class detectors to train (default: all 20); general: the multi-class one, in that place")
     t.add_argument("--no-general", action="store_true", help="skip the multi-class general detector")
     t.add_argument("--out", type=Path, default=DEFAULT_DIR, help="output folder (default: models/detectors)")
     t.add_argument("--steps", type=int, help="training steps per per-class detector")

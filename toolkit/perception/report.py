@@ -40,6 +40,13 @@ def _bank_false_positives(two_d: dict, images: int) -> float:
     return sum(s.false_positives for d in two_d.values() for s in d.values()) / max(1, images)
 
 
+def _multi_class(two_d: dict) -> dict:
+    """Per-class scores of the multi-class detectors (the general one)."""
+    return {n: {c: {"ap50": _num(s.ap50), "recall": _num(s.recall), "precision": _num(s.precision),
+                    "count": s.count, "false_positives": s.false_positives} for c, s in d.items()}
+            for n, d in two_d.items() if len(d) > 1}
+
+
 def evaluate_outside(bank, data, *, quiet: bool = False) -> dict:
     """The out-of-generator set (outside.py): per-class AP50, recall and precision at the operating
     point, what the false positives lie on, false positives per frame of the whole bank, and which
@@ -56,6 +63,7 @@ def evaluate_outside(bank, data, *, quiet: bool = False) -> dict:
         "mean_precision": _num(sum(v["precision"] or 0 for v in scored) / len(scored)) if scored else None,
         "mean_recall": _num(sum(v["recall"] or 0 for v in scored) / len(scored)) if scored else None,
         "false_positives_per_frame": _num(_bank_false_positives(two_d, len(data))),
+        "multi_class": _multi_class(two_d),
         "targets": {"recall": TARGET_RECALL, "precision": TARGET_PRECISION, "min_count": TARGET_MIN_COUNT,
                     "failing": failing},
     }
@@ -111,9 +119,7 @@ def evaluate_bank(bank, data, *, quiet: bool = False, route: bool = True, outsid
     two_d = evaluate_2d(bank, data, quiet=quiet, sizes=False)  # calibrations come from the calibration set
     per_class = _per_class(two_d)
     scored = [v["ap50"] for v in per_class.values() if v["ap50"] is not None]
-    general = {n: {c: {"ap50": _num(s.ap50), "recall": _num(s.recall), "precision": _num(s.precision),
-                       "count": s.count} for c, s in d.items()}
-               for n, d in two_d.items() if len(d) > 1}
+    general = _multi_class(two_d)
     lifter = Lifter()
     cached = CachedDetections(bank, data)
     out = {
@@ -187,6 +193,11 @@ def format_table(r: dict) -> str:
                      f"{o['mean_precision'] or 0:.3f}; whole bank {o['false_positives_per_frame']:.2f} false positives per frame")
         lines.append(f"below recall {t['recall']} or precision {t['precision']}: "
                      + (", ".join(t["failing"]) if t["failing"] else "none"))
+        for name, d in (o.get("multi_class") or {}).items():
+            n = max(1, len(d))
+            lines.append(f"multi-class detector {name!r} here: mean AP50 {sum(v['ap50'] or 0 for v in d.values()) / n:.3f}, "
+                         f"mean recall {sum(v['recall'] or 0 for v in d.values()) / n:.3f}, "
+                         f"{sum(v['false_positives'] for v in d.values()) / max(1, o['data']['images']):.2f} false positives per frame")
     cal = r.get("calibration")
     if cal:
         lines.append(f"operating thresholds and calibrations fitted on {cal['data']['name']} ({cal['data']['version']}, "
@@ -219,7 +230,9 @@ def record_metrics(bank, r: dict) -> None:
                        if c in r["classes"]}
         meta["metrics"] = {"data": r["data"], "per_class": metrics, "calibration_data": cal["data"]}
         o = r.get("outside")
-        if o and det.name not in r["multi_class"]:
+        if o and det.name in (o.get("multi_class") or {}):
+            meta["metrics"]["outside"] = {"data": o["data"], "per_class": o["multi_class"][det.name]}
+        elif o and det.name not in r["multi_class"]:
             meta["metrics"]["outside"] = {"data": o["data"], "per_class": {
                 c: {k: v for k, v in o["classes"][c].items() if k in keep + ("false_on",)}
                 for c in det.classes if c in o["classes"]}}

@@ -82,6 +82,7 @@ class TrainConfig:
         ("hammer", 3600, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("banana", "book", "drill")),
                                               ("small", True), ("width", 2.0)),),
         ("bottle", 1000, 0.3, 2.0, 8.0, 64),
+        ("general", 3000, 0.3, 2.0, 8.0, 64, (("close", True), ("dr", True), ("mine", 0.25)),),
         ("can", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("ball", "drill", "bottle", "mug"))),),
         ("banana", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("drill", "hammer", "apple")),
                                               ("small", True), ("width", 2.0)),),
@@ -407,17 +408,20 @@ def train_bank(out_dir: Path, classes: Sequence[str] | None = None, *, general: 
     from . import data as D
 
     classes = list(classes) if classes else list(CLASS_NAMES)
-    bad = [c for c in classes if c not in CLASS_NAMES]
+    bad = [c for c in classes if c not in CLASS_NAMES and c != "general"]
     if bad:
-        raise PerceptionError(f"unknown classes {bad}; classes are {', '.join(CLASS_NAMES)}")
+        raise PerceptionError(f"unknown classes {bad}; classes are {', '.join(CLASS_NAMES)} (and general, the "
+                              "multi-class detector)")
     spec = train_spec or D.TRAIN
     ds = D.build(spec, quiet=quiet)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     command = command or " ".join(["aptk", *sys.argv[1:]])
-    todo = [(c, [c], cfg.plan(c, cfg.steps)["steps"]) for c in classes]
-    if general:
-        todo.append(("general", list(GENERAL_CLASSES), cfg.plan("general", cfg.general_steps)["steps"]))
+    # "general" among the classes trains the multi-class detector in that place (and only once)
+    gen = ("general", list(GENERAL_CLASSES), cfg.plan("general", cfg.general_steps)["steps"])
+    todo = [gen if c == "general" else (c, [c], cfg.plan(c, cfg.steps)["steps"]) for c in dict.fromkeys(classes)]
+    if general and "general" not in classes:
+        todo.append(gen)
     cache_dir = D.CACHE if train_spec is None else ds.path.parent
     for width in sorted({float(cfg.plan(name, steps).get("width", cfg.width)) for name, _, steps in todo}):
         pretrain(ds, replace(cfg, width=width), cache_dir, quiet=quiet, log=log)
