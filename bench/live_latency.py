@@ -164,6 +164,8 @@ def _reap(p: subprocess.Popen, timeout_s: float) -> float | None:
     """Wait for ``p`` and return the CPU seconds (user + system) it used, or None if it did not end."""
     end = time.monotonic() + timeout_s
     while time.monotonic() < end:
+        if p.returncode is not None:  # reaped already: its CPU time is gone
+            return None
         pid, status, ru = os.wait4(p.pid, os.WNOHANG)
         if pid:
             p.returncode = os.waitstatus_to_exitcode(status)
@@ -249,8 +251,10 @@ def soak_sampler(seconds: float):
         p = psutil.Process(proc.pid)
         t0 = time.monotonic()
         time.sleep(5.0)  # the interpreter and its imports first
-        while proc.poll() is None and time.monotonic() - t0 < seconds + 60:
-            try:
+        while time.monotonic() - t0 < seconds + 60:
+            try:  # not proc.poll(): the process is reaped by ``_reap``, which reads its CPU time
+                if p.status() == psutil.STATUS_ZOMBIE:
+                    break
                 rss = p.memory_info().rss
             except psutil.Error:
                 break
@@ -366,10 +370,12 @@ def soak(args, work: Path) -> dict:
            "keyframes_over_time": [{"t_s": round(r["t_s"], 1), "keyframes": r["keyframes"]} for r in log[:: max(1, len(log) // 120)]]}
     sl, sl2 = out["rss_slope_after_full_mb_per_min"], out["rss_slope_second_half_mb_per_min"]
     rss_full = next((x["rss_mb"] for x in s if full is not None and x["t_s"] >= full), None)
+    steady = [x for x in s[:-1] if x["t_s"] <= args.soak] or s  # the last sample may fall in the shutdown
     print(f"soak {args.soak:.0f} s (AP, keyframe_capacity {cap}): {c['cycles']} cycles, {out['tasks_ended']} tasks ended; "
           f"keyframe store full at {'-' if full is None else f'{full:.0f}'} s ({c['keyframes']} at the end); RSS "
           f"{s[0]['rss_mb'] if s else '?'} MB at 5 s, {'-' if rss_full is None else rss_full} MB when full, "
-          f"{s[-1]['rss_mb'] if s else '?'} MB at the end; slope after full {'-' if sl is None else f'{sl:+.2f}'} MB/min "
+          f"{steady[-1]['rss_mb'] if steady else '?'} MB at {steady[-1]['t_s'] if steady else '?'} s; "
+          f"slope after full {'-' if sl is None else f'{sl:+.2f}'} MB/min "
           f"(second half {'-' if sl2 is None else f'{sl2:+.2f}'}); latency p50 {_ms(out['latency_p50_first_half_s'])} ms "
           f"in the first half, {_ms(out['latency_p50_second_half_s'])} ms in the second, p99 {_ms(c['latency_p99_s'])} ms",
           flush=True)
