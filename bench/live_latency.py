@@ -330,9 +330,9 @@ def main(argv=None) -> int:
                       f"{_ms(ct['latency_less_step_s_p50']):>10}/{_ms(ct['latency_less_step_s_p99']):<10}  "
                       f"{_ms(r['perception_loop_period_s']):>5} ms  {load}", flush=True)
             for mode, r in runs.items():
+                how = {True: "ok", False: "FAILED", None: "not finished in the run"}[r["task2_success"]]
                 took = "" if r["task2_time_s"] is None else f" in {r['task2_time_s']:.1f} s"
-                print(f"  {mode.upper()} second task: {'ok' if r['task2_success'] else 'FAILED'}{took}; {r['tasks_ended']} tasks ended",
-                      flush=True)
+                print(f"  {mode.upper()} second task: {how}{took}; {r['tasks_ended']} tasks ended", flush=True)
             ap99 = runs["ap"]["latency_p99_s"]
             print(f"EP/AP p50 latency {runs['ep']['latency_p50_s'] / runs['ap']['latency_p50_s']:.2f}; AP p99 {_ms(ap99)} ms vs target "
                   f"{_ms(target)} ms (AP period + 30 ms): {'met' if ap99 <= target else 'NOT met'}; the live path's own part "

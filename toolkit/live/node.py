@@ -22,6 +22,7 @@ comes (a restarted robot included).
 
 from __future__ import annotations
 
+import gc
 import json
 import threading
 import time
@@ -230,6 +231,10 @@ class PipelineNode:
                 raise KeyboardInterrupt
             self.sensing_range = self.sensing_range or 4.5
             pipe = self.pipe = self.factory(self.config, self.bounds, self.sensing_range)
+            # the models, vocabularies and typestore (some 260,000 objects) never die: out of the cyclic
+            # collector's way, so that a full collection cannot stall a cycle for tens of milliseconds
+            gc.collect()
+            gc.freeze()
             self.publish_status({"run": self.run_info()})  # what ``check`` needs to build the same pipeline
             ex = Executive(pipe.grid, Controller(max_step_m=self.config.speed_limit_m_per_cycle), bumps=pipe.bumps)
             after_ns = -1
