@@ -188,7 +188,8 @@ class StatusLog:
 
         def on(_topic, data):
             d = json.loads(self.codec.decode(data, STRING).data)
-            self.rows.append({"t_s": time.monotonic() - self.t0, "keyframes": d.get("keyframes"), "cycles": d.get("cycles"),
+            self.rows.append({"t_s": time.monotonic() - self.t0, "keyframes": d.get("keyframes"),
+                              "keyframe_bytes": d.get("keyframe_bytes"), "cycles": d.get("cycles"),
                               "latency_s": d.get("latency_s"), "dropped_frames": d.get("dropped_frames")})
 
         self.t.subscribe(TOPIC_STATUS, on)
@@ -367,12 +368,15 @@ def soak(args, work: Path) -> dict:
            "latency_p50_first_half_s": float(np.median(first)) if first else None,
            "latency_p50_second_half_s": float(np.median(second)) if second else None,
            "latency_p99_s": c["latency_p99_s"], "cycle_timing": ct, "cpu_s": e["cpu_s"], "bad_messages": c["bad_messages"],
-           "keyframes_over_time": [{"t_s": round(r["t_s"], 1), "keyframes": r["keyframes"]} for r in log[:: max(1, len(log) // 120)]]}
+           "keyframe_bytes_max": max((r["keyframe_bytes"] or 0 for r in log), default=None),
+           "keyframes_over_time": [{"t_s": round(r["t_s"], 1), "keyframes": r["keyframes"], "bytes": r["keyframe_bytes"]}
+                                   for r in log[:: max(1, len(log) // 120)]]}
     sl, sl2 = out["rss_slope_after_full_mb_per_min"], out["rss_slope_second_half_mb_per_min"]
     rss_full = next((x["rss_mb"] for x in s if full is not None and x["t_s"] >= full), None)
     steady = [x for x in s[:-1] if x["t_s"] <= args.soak] or s  # the last sample may fall in the shutdown
     print(f"soak {args.soak:.0f} s (AP, keyframe_capacity {cap}): {c['cycles']} cycles, {out['tasks_ended']} tasks ended; "
-          f"keyframe store full at {'-' if full is None else f'{full:.0f}'} s ({c['keyframes']} at the end); RSS "
+          f"keyframe store full at {'-' if full is None else f'{full:.0f}'} s ({c['keyframes']} at the end, at most "
+          f"{(out['keyframe_bytes_max'] or 0) / 1e6:.1f} MB of images); RSS "
           f"{s[0]['rss_mb'] if s else '?'} MB at 5 s, {'-' if rss_full is None else rss_full} MB when full, "
           f"{steady[-1]['rss_mb'] if steady else '?'} MB at {steady[-1]['t_s'] if steady else '?'} s; "
           f"slope after full {'-' if sl is None else f'{sl:+.2f}'} MB/min "

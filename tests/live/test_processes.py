@@ -79,6 +79,7 @@ def _live_task2(procs, tmp_path, *, inject: bool, extra: list[str] = ()) -> tupl
     assert ct["cycles"] == e["counts"]["cycles"] and 0 < ct["age_s_p50"] < ct["latency_s_p50"], ct
     assert ct["step_s_p50"] <= ct["in_node_s_p50"], ct
     assert 0 < e["counts"]["keyframes"] <= e["counts"]["keyframe_capacity"] == 200
+    assert 0 < e["counts"]["keyframe_bytes"] <= e["counts"]["keyframes"] * 320 * 240 * 5 * 1.01  # PNG pairs, at most raw
     assert rec.is_file() and not list(tmp_path.glob(".run.mcap*")), "no recording, or a temporary one left behind"
     return e, log_of(robot)
 

@@ -183,8 +183,7 @@ class PipelineNode:
             "task": self.task.text if self.task else None, "tasks_done": sum(1 for t in self.metrics.tasks if t.time_s is not None),
             "cycles": self.metrics.frames, "dropped_frames": c.dropped_frames, "bad_messages": dict(c.bad),
             "held": self.gate.reason, "motion": self._last_motion,
-            "keyframes": len(self.pipe.map.keyframes) if self.pipe is not None else 0,
-            "keyframe_capacity": self.config.keyframe_capacity,
+            **self._keyframe_counts(),
         }
         if res is not None:
             b = res.behavior
@@ -425,6 +424,15 @@ class PipelineNode:
         self.publish_status({"task_result": {"text": task.text, "success": bool(ok), "time_s": round(time_s, 3),
                                              "grasped": grasped, "why": why}})
 
+    def _keyframe_counts(self) -> dict[str, int | None]:
+        """The map's keyframe store against its bound: keyframes, capacity and the bytes its images take
+        (None for a store of another kind, which keeps its images elsewhere)."""
+        from ..mapping.keyframes import KeyframeStore
+
+        store = self.pipe.map.keyframes if self.pipe is not None else None
+        return {"keyframes": len(store) if store is not None else 0, "keyframe_capacity": self.config.keyframe_capacity,
+                "keyframe_bytes": store.nbytes if isinstance(store, KeyframeStore) else None}
+
     def cycle_timing(self) -> dict[str, Any]:
         """p50 and p99 of each part of the decisions' latency (the newest CYCLES_KEPT cycles): the frame's
         age when taken, the step, the executive, the latency, and the latency less the step (what the
@@ -454,8 +462,7 @@ class PipelineNode:
                   "executive_p50_s": _pct([c.decide_s for c in self.cycle_log], 50),
                   "cycle_timing": self.cycle_timing(),
                   "recorded_messages": self.recorder.messages if self.recorder else 0,
-                  "keyframes": len(self.pipe.map.keyframes) if self.pipe is not None else 0,
-                  "keyframe_capacity": self.config.keyframe_capacity}
+                  **self._keyframe_counts()}
         extra: dict[str, Any] = {"grasped": list(self.grasped), "events": list(self.events)}
         if self.pipe is None:  # stopped before the pipeline was built
             return {"mode": self.config.mode, "source": {"kind": "live", "world": world, "dataset": None},
