@@ -258,13 +258,16 @@ class GenericSpace:
 
     def _world_kinds(self, ctx: GenericContext) -> tuple[list[str], list[str]]:
         """Kinds enumerated over the whole world, and kinds composed per phrase (too many otherwise)."""
-        whole, composed = [], []
-        for k, roles in sorted(self.kinds.items()):
-            n = 1
-            for r in roles:
-                n *= max(1, len(self._domain(r, ctx)))
-            (whole if n <= WORLD_CAP else composed).append(k)
-        return whole, composed
+        key = ("kinds", id(self))
+        if key not in ctx.prepared:
+            whole, composed = [], []
+            for k, roles in sorted(self.kinds.items()):
+                n = 1
+                for r in roles:
+                    n *= max(1, len(self._domain(r, ctx)))
+                (whole if n <= WORLD_CAP else composed).append(k)
+            ctx.prepared[key] = (whole, composed)
+        return ctx.prepared[key]
 
     def _symbols(self, ctx: GenericContext) -> list[Symbol]:
         out: list[Symbol] = []
@@ -330,7 +333,7 @@ class GenericSpace:
         prep = ctx.prepared.get(key)
         if prep is None:
             if len(ctx.prepared) > EXTRA_CACHE:  # a long-lived grounder meets ever new children
-                ctx.prepared = {k: v for k, v in ctx.prepared.items() if k == id(self)}
+                ctx.prepared = {k: v for k, v in ctx.prepared.items() if k in (id(self), ("kinds", id(self)))}
             prep = ctx.prepared[key] = self._build(extra, ctx)
         return prep
 
@@ -457,7 +460,8 @@ class GenericSpace:
             off = len(prep.cands) * S
             keys += [more.base_keys + off, self._phrase_keys(more, phrase, child, said, ctx) + off]
             cands = cands + extra
-        k = np.unique(np.concatenate(keys))
+        k = np.sort(np.concatenate(keys))  # sorted and deduplicated (np.unique hashes: ten times slower here)
+        k = k[np.concatenate(([True], k[1:] != k[:-1]))] if len(k) else k
         return cands, Rows(prep.base, _csr(k // S, k % S, len(cands), S))
 
     def _phrase_keys(self, prep: "Prepared", phrase: Phrase, child: set, said: set, ctx: GenericContext) -> np.ndarray:
