@@ -123,7 +123,7 @@ detectors:
   classes:
   - bowl
   cost_s: 0.001978
-  threshold: 0.4
+  threshold: 0.35
   calibration:
     bowl:
       a: 2.8062

@@ -67,7 +67,8 @@ class TrainConfig:
         ("ball", 3000, 0.55, 2.0, 8.0, 64, (("close", True), ("positives", 0.4), ("confusers", ("crackers_box", "can", "mug", "apple"))),),
         ("box", 500, 0.3, 1.0, 4.0, 30),
         ("crackers_box", 1400, 0.35, 1.0, 4.0, 30, (("close", True), ("confusers", ("ball", "apple", "bottle"))),),
-        ("bowl", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("laptop", "book", "ball"))),),
+        ("bowl", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("laptop", "book", "ball")), ("dr", True),
+                                            ("mine", 0.25)),),
         ("mug", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("can", "bottle", "book", "bucket")),
                                            ("small", True), ("width", 2.0)),),
         # table and chair run on the half-resolution image (``input_scale``): full-resolution crops of
