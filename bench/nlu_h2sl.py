@@ -4,8 +4,9 @@ on this kind of machine.
 Example corpus (34): held-out root accuracy on random 80/20 splits (5-fold cross-validation, several
 seeds), accuracy trained and tested on all, inference time per instruction at beam 1 and beam 4.
 Manipulation corpus (134 examples of 136 files): import of every file, 5-fold held-out and train-on-all
-root accuracy, training time and peak memory of training on all of it (in a fresh process), inference
-time per instruction. Writes bench/results/nlu_h2sl.json.
+root accuracy, phrases right given their children's true groundings, training time (wall and CPU) and
+peak memory of training on all of it (in a fresh process), inference time per instruction, each beside
+h2sl's figure and its target. Writes bench/results/nlu_h2sl.json.
 
 Run: .venv/bin/python -m bench.nlu_h2sl [--seeds 3] [--skip-example] [--skip-manipulation]
 """
@@ -37,6 +38,17 @@ model, info = train_model("symbols", es)
 dt, dc = time.perf_counter() - t0, time.process_time() - c0
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 acc = evaluate(model, "symbols", es)
+# every phrase grounded from its children's true groundings: what the factors learned, without the
+# errors a wrong lower phrase passes up
+from toolkit.nlu.dcg import _sigmoid
+from toolkit.nlu.models import items_for
+ok = n = 0
+for tree, gold, ctx in items_for("symbols", es, model.space):
+    for path, p in tree.postorder():
+        cands, U = model.space.candidates(p, [(tree.at(k), gold.get(k, frozenset())) for k in p.child_paths(path)], ctx)
+        pr = _sigmoid(U @ model.phrase_vector(p))
+        ok += frozenset(c for c, q in zip(cands, pr) if q > 0.5) == gold.get(path, frozenset())
+        n += 1
 ts = []
 for e in es:
     ctx = model.space.context(e)
@@ -45,7 +57,7 @@ for e in es:
     ts.append(time.perf_counter() - t1)
 print(json.dumps({"train_seconds": dt, "train_cpu_seconds": dc, "peak_rss_mb": peak, "root": acc["root_accuracy"],
                   "complete": acc["complete_accuracy"], "infer_median": statistics.median(ts), "infer_max": max(ts),
-                  "iterations": info["iterations"], "examples": info["examples"], "uncovered_gold_symbols": info["uncovered_gold_symbols"]}))
+                  "iterations": info["iterations"], "teacher_forced": [ok, n], "examples": info["examples"], "uncovered_gold_symbols": info["uncovered_gold_symbols"]}))
 """
 
 
@@ -76,7 +88,8 @@ def manipulation(folds: int) -> dict:
         "train_all_test_all_complete_accuracy": round(fresh["complete"], 4),
         "train_seconds_all": round(fresh["train_seconds"], 2), "train_cpu_seconds_all": round(fresh["train_cpu_seconds"], 2), "train_peak_rss_mb": round(fresh["peak_rss_mb"], 1),
         "idle_process_rss_mb": round(float(idle.stdout.strip()), 1),
-        "train_iterations": fresh["iterations"], "uncovered_gold_symbols": fresh["uncovered_gold_symbols"],
+        "train_iterations": fresh["iterations"],
+        "train_all_phrases_right_given_true_children": fresh["teacher_forced"][0], "phrases": fresh["teacher_forced"][1], "uncovered_gold_symbols": fresh["uncovered_gold_symbols"],
         "s_per_instruction_median": round(med, 5), "s_per_instruction_max": round(fresh["infer_max"], 5),
         "speedup_vs_h2sl_inference": round(ref["s_per_instruction_median"] / med, 1),
         "speedup_vs_h2sl_training": round(ref["train_seconds"] / fresh["train_seconds"], 1),
@@ -111,7 +124,9 @@ def main(argv: list[str] | None = None) -> int:
         result["manipulation_corpus"] = m
         print(f"h2sl manipulation corpus: {m['examples_imported']} of {m['files']} files imported in {m['import_seconds']} s (not examples: {', '.join(m['not_examples'])})")
         print(f"  symbol kinds: {', '.join(m['symbol_kinds'])}")
-        print(f"  5-fold held-out root accuracy {m['heldout_root_accuracy']:.1%} (complete {m['heldout_complete_accuracy']:.1%}); train on all, test on all {m['train_all_test_all_root_accuracy']:.1%}")
+        print(f"  5-fold held-out root accuracy {m['heldout_root_accuracy']:.1%} (complete {m['heldout_complete_accuracy']:.1%}); train on all, test on all {m['train_all_test_all_root_accuracy']:.1%} "
+              f"(complete {m['train_all_test_all_complete_accuracy']:.1%}; phrases right given their children's true groundings: "
+              f"{m['train_all_phrases_right_given_true_children']} of {m['phrases']})")
         t = m["targets"]
         print(f"  training on all: {m['train_seconds_all']} s wall, {m['train_cpu_seconds_all']} s CPU, peak RSS {m['train_peak_rss_mb']:.0f} MB "
               f"(a bare process with the imports: {m['idle_process_rss_mb']:.0f} MB); h2sl: 808 s, 1.9 GB on its 114-example navigation corpus: "
