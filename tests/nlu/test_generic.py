@@ -17,7 +17,8 @@ def _phrases(es, space, limit=None):
     for e in es:
         ctx = space.context(e)
         for path, p in e.tree.postorder():
-            children = [(e.tree.at(k), e.groundings.get(k, {}).get("symbols", frozenset())) for k in p.child_paths(path)]
+            children = [(e.tree.at(k), e.groundings.get(k, {}).get("symbols", frozenset()))
+                        for k in p.child_paths(path)]
             yield p, children, ctx
             n += 1
             if limit and n >= limit:

@@ -208,7 +208,8 @@ def fit(space: SymbolSpace, ts: TrainingSet, *, l2: float = 0.1, max_iter: int =
     weight: list[float] = []
     for i, (fs, U, y) in enumerate(zip(ts.phrase_feats, ts.rows, ts.labels)):
         o = U.own
-        key = (tuple(sorted(fs)), id(U.base) if U.base is not None else None, o.shape, o.indptr.tobytes(), o.indices.tobytes(), o.data.tobytes(), y.tobytes())
+        key = (tuple(sorted(fs)), id(U.base) if U.base is not None else None, o.shape,
+               o.indptr.tobytes(), o.indices.tobytes(), o.data.tobytes(), y.tobytes())
         j = groups.get(key)
         wi = ts.weights[i] if ts.weights else 1.0
         if j is None:
@@ -217,8 +218,8 @@ def fit(space: SymbolSpace, ts: TrainingSet, *, l2: float = 0.1, max_iter: int =
             weight.append(wi)
         else:
             weight[j] += wi
-    data = _Objective.build([ts.phrase_feats[i] for i in keep], [ts.rows[i] for i in keep], [ts.labels[i] for i in keep],
-                            weight, pidx, S, l2)
+    data = _Objective.build([ts.phrase_feats[i] for i in keep], [ts.rows[i] for i in keep],
+                            [ts.labels[i] for i in keep], weight, pidx, S, l2)
     W, res_nit, res_fun = _lbfgs(data, len(vocab), S, max_iter)
     info = {
         "phrase_instances": len(ts.phrase_feats), "unique_phrase_instances": len(keep), "examples": data.examples,
@@ -312,7 +313,8 @@ class _Objective:
         if len(self.own_v) and np.all(self.own_v == 1.0):
             self.own_v = None  # binary features (the generic space's): no products needed
         idx = np.int32 if max(R, self.M * S, nzb) < 2**31 else np.int64
-        self.rb_g, self.rb_f, self.own_g, self.own_f = (a.astype(idx) for a in (self.rb_g, self.rb_f, self.own_g, self.own_f))
+        self.rb_g, self.rb_f = self.rb_g.astype(idx), self.rb_f.astype(idx)
+        self.own_g, self.own_f = self.own_g.astype(idx), self.own_f.astype(idx)
         self.R = R
         self.examples = examples
         self.basesT = [b.T.tocsr() for b in self.bases]
@@ -342,7 +344,8 @@ class _Objective:
         if len(self.rb_g):
             dZb += np.bincount(self.rb_f, weights=dz[self.rb_g], minlength=len(Zb))
         dzo = dz[self.own_g]
-        dV = np.bincount(self.own_f, weights=dzo if self.own_v is None else dzo * self.own_v, minlength=M * S).reshape(M, S)
+        dzo = dzo if self.own_v is None else dzo * self.own_v
+        dV = np.bincount(self.own_f, weights=dzo, minlength=M * S).reshape(M, S)
         for b, bT in enumerate(self.basesT):
             ms = self.base_m[b]
             dV[ms] += np.asarray(bT @ dZb[self.zb_off[b]:self.zb_off[b + 1]].reshape(-1, len(ms))).T

@@ -32,7 +32,7 @@ SMALL_CAT = 24  # a categorical domain this small is enumerated in full when com
 # an object's ordinal along a direction, among its type or within a child's group, and by distance from
 # the robot (nearest first, farthest first): matched against an index a child names ("the third from the left")
 DIRECTIONS = ("x_asc", "x_desc", "y_asc", "y_desc")
-NTH = tuple(f"nth_of_type={d}" for d in DIRECTIONS) + tuple(f"nth_in_group={d}" for d in DIRECTIONS) + ("nth_near", "nth_far")
+NTH = (*(f"nth_of_type={d}" for d in DIRECTIONS), *(f"nth_in_group={d}" for d in DIRECTIONS), "nth_near", "nth_far")
 EXTRA_CACHE = 4096  # composed candidate lists kept per world
 NOT_APPLICABLE = {"na"}  # h2sl's "not applicable" value: shared by unrelated roles, so no evidence of one domain
 
@@ -118,7 +118,8 @@ class GenericSpace:
         g = (meta or {}).get("generic") or {}
         self.kinds: dict[str, list] = {k: [tuple(r) if isinstance(r, list) else r for r in v] for k, v in g.get("kinds", {}).items()}
         self.names: list[str] = list(g.get("features", []))
-        self.role_types: dict[str, list[list[str]]] = {k: [list(t) for t in v] for k, v in g.get("role_types", {}).items()}
+        self.role_types: dict[str, list[list[str]]] = {
+            k: [list(t) for t in v] for k, v in g.get("role_types", {}).items()}
         self.col = {f: i for i, f in enumerate(self.names)}
         self.frozen = bool(self.names)
         self._contexts: dict[tuple, GenericContext] = {}
@@ -187,7 +188,8 @@ class GenericSpace:
         # an object role's phrase-dependent features, by suffix of "<kind>:<role>:"
         self._obj_suffixes = ["member_of_child_group", "in_sized_group"]
         self._obj_suffixes += [f"{f}={q}" for f in ("in_child_group", "in_sized_group") for q in PLACES]
-        self._obj_suffixes += [f"{f}={q}:with={v}" for f in ("in_child_group", "in_sized_group") for q in PLACES for v in self._words_of_place()]
+        self._obj_suffixes += [f"{f}={q}:with={v}" for f in ("in_child_group", "in_sized_group")
+                               for q in PLACES for v in self._words_of_place()]
         self._obj_suffixes += [*NTH, *(f"{n}:with={v}" for n in NTH for v in self._words_of_place())]
         self._obj_index = {x: i for i, x in enumerate(self._obj_suffixes)}
         self._pre_cols: dict[str, np.ndarray] = {}
@@ -206,7 +208,8 @@ class GenericSpace:
                     names += [f"{k}:{i}:{f}={q}:with={v}"
                               for f in ("place", "in_child_group", "in_sized_group") for q in PLACES for v in self._words_of_place()]
                     names += [f"{k}:{i}:rank={q}" for q in range(1, MAX_RANK + 1)] + [f"{k}:{i}:rrank={q}" for q in range(1, MAX_RANK + 1)]
-                    names += [f"{k}:{i}:{n}" for n in NTH] + [f"{k}:{i}:{n}:with={v}" for n in NTH for v in self._words_of_place()]
+                    names += [f"{k}:{i}:{n}" for n in NTH]
+                    names += [f"{k}:{i}:{n}:with={v}" for n in NTH for v in self._words_of_place()]
                 elif r == "objs":
                     names += [f"{k}:{i}:type={t}" for t in sorted({*types, "mixed"})]
                     names += [f"{k}:{i}:size={q}" for q in range(1, MAX_SIZE + 1)]
@@ -305,7 +308,8 @@ class GenericSpace:
             # roles take the children's values; a role no child names, if categorical and small, its
             # whole domain ("right of" + the row a child grounds to), while the candidates stay few
             missing = [i for i, d in enumerate(doms) if not d]
-            if any(not (isinstance(self.kinds[k][i], tuple) and len(self.kinds[k][i][1]) <= SMALL_CAT) for i in missing):
+            small = [isinstance(r, tuple) and len(r[1]) <= SMALL_CAT for r in self.kinds[k]]
+            if not all(small[i] for i in missing):
                 continue
             for i in missing:
                 doms[i] = self.kinds[k][i][1]
@@ -401,7 +405,8 @@ class GenericSpace:
                         for v in place_words:
                             place_with[v].append((ci, col[f"{pre}:place={q}:with={v}"]))
                     sized.setdefault(str(size), []).append((ci, col[f"{pre}:size_is_child_value"]))
-                    grp_rows.append((ci, col[f"{pre}:child_objects"], col[f"{pre}:has_child_object"], col[f"{pre}:within_child_group"]))
+                    grp_rows.append((ci, col[f"{pre}:child_objects"], col[f"{pre}:has_child_object"],
+                                     col[f"{pre}:within_child_group"]))
                     members = set(ids)
                     grp_members.append(sorted(oid_index[x] for x in members if x in oid_index))
                     grp_size.append(len(members))
@@ -410,7 +415,8 @@ class GenericSpace:
                     held |= members
                 else:
                     fs.append(f"{pre}={a}")
-                    by_value.setdefault(a, []).append((ci, col[f"{pre}:val_in_child"], col.get(f"{pre}={a}:in_child", -1)))
+                    named = (ci, col[f"{pre}:val_in_child"], col.get(f"{pre}={a}:in_child", -1))
+                    by_value.setdefault(a, []).append(named)
                     by_word.setdefault(a, []).append((ci, col[f"{pre}:val_word"], col[f"{pre}:val_in_yield"]))
             for a in held:
                 by_arg.setdefault(a, []).append(ci)
@@ -438,9 +444,11 @@ class GenericSpace:
             by_value=arr(by_value, 3), by_word=arr(by_word, 3), child_object=arr(child_object, 2), sized=arr(sized, 2),
             place_with={v: np.array(e, dtype=np.int64).reshape(-1, 2) for v, e in place_with.items() if e},
             obj_ci=obj[:, 0], obj_oid=obj[:, 1],
-            obj_cols=np.stack([self._object_columns(p) for p in pres])[obj[:, 2]] if len(obj) else np.zeros((0, len(self._obj_suffixes)), np.int64),
+            obj_cols=(np.stack([self._object_columns(p) for p in pres])[obj[:, 2]] if len(obj)
+                      else np.zeros((0, len(self._obj_suffixes)), np.int64)),
             obj_at=[np.flatnonzero(obj[:, 1] == j) for j in range(len(ctx.ids))],
-            grp=np.array(grp_rows, dtype=np.int64).reshape(-1, 4), grp_members=gm, grp_size=np.array(grp_size, dtype=np.int64),
+            grp=np.array(grp_rows, dtype=np.int64).reshape(-1, 4), grp_members=gm,
+            grp_size=np.array(grp_size, dtype=np.int64),
         )
 
     def candidates(self, phrase: Phrase, children, ctx: GenericContext) -> tuple[list[Symbol], Rows]:
