@@ -63,6 +63,9 @@ class Detector(ABC):
     def set_threads(self, threads: int) -> None:  # runners with sessions rebuild them lazily
         pass
 
+    def load(self) -> None:
+        """Open whatever the detector reads lazily (model files), so it no longer needs them."""
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.name!r}, classes={list(self.classes)}, cost_s={self.cost_s:.4f})"
 
@@ -92,6 +95,9 @@ class OnnxSessionDetector(Detector):
                 if self._session is None:
                     self._session = make_session(self.model_path, self.threads)
         return self._session
+
+    def load(self) -> None:
+        _ = self.session
 
     def input_size(self) -> tuple[int, int]:
         """(width, height) the graph expects."""

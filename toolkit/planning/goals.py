@@ -103,7 +103,7 @@ def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: Occupanc
                     d = float(reach[cell]) * grid.resolution
             if any(math.hypot(gx - ax, gy - ay) < AVOID_RADIUS_M for ax, ay in avoid):
                 continue
-            if sight and walls is not None and not in_sight(grid, walls, (gx, gy), (tx, ty), near):
+            if sight and grid is not None and walls is not None and not in_sight(grid, walls, (gx, gy), (tx, ty), near):
                 continue
             if best is None or d < best[0] - 1e-9:
                 best = (d, gx, gy)
@@ -112,7 +112,7 @@ def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: Occupanc
     else:
         gx, gy = best[1], best[2]
         kd = _kept_distance(keep, (tx, ty), rad, robot_xy, grid, blocked, reach, avoid)
-        if (kd is not None and keep is not None and walls is not None and in_sight(grid, walls, (gx, gy), (tx, ty), near)
+        if (kd is not None and keep is not None and grid is not None and walls is not None and in_sight(grid, walls, (gx, gy), (tx, ty), near)
                 and not in_sight(grid, walls, keep, (tx, ty), near)):
             kd = None  # a wall came up between the kept spot and the target
         if keep is not None and kd is not None and kd <= KEEP_RATIO * best[0] + KEEP_SLACK_M:

@@ -425,7 +425,7 @@ class LoadedModels:
             version = tree_hash(files)[:KEY_CHARS]  # as sweep keys hash the model folders
             bank = DetectorBank.load(det_dir)
             for name in bank.names:  # open every session now: they live on without the snapshot's files
-                bank.get(name).session
+                bank.get(name).load()
             return cls(Grounder.load(nlu_dir), bank, version)
         finally:
             if root is not None:
