@@ -86,10 +86,7 @@ def features(space, s, phrase, children, ctx) -> set[str]:
                 fs |= {f"{pre}:{n}" for n in nth} | {f"{pre}:{n}:with={v}" for n in nth for v in said}
         elif r == "objs":
             ids = a.split("+")
-            t, arranged, size = ctx.groups.get(a, (None, "other", len(ids)))
-            if t is None:
-                ts = {ctx.type.get(x, "") for x in ids}
-                t = ts.pop() if len(ts) == 1 else "mixed"
+            t, arranged, size = ctx.group(a)
             fs |= {f"{pre}:type={t}", f"{pre}:size={min(size, MAX_SIZE)}", f"{pre}:arranged={arranged}"}
             fs |= {f"{pre}:place={q}" for q in ctx.group_place.get(a, ())}
             fs |= {f"{pre}:place={q}:with={v}" for q in ctx.group_place.get(a, ()) for v in said}

@@ -100,6 +100,16 @@ class GenericContext:
                 self.group_place.setdefault(order[0], []).append(f"{name}_min")
                 self.group_place.setdefault(order[-1], []).append(f"{name}_max")
 
+    def group(self, a: str) -> tuple[str, str, int]:
+        """(type, arrangement, size) of the group "a+b+c": a suggested group's own, else its objects' one
+        type ("mixed" when they differ), arrangement "other"."""
+        ids = a.split("+")
+        t, arranged, size = self.groups.get(a, (None, "other", len(ids)))
+        if t is None:
+            ts = {self.type.get(x, "") for x in ids}
+            t = ts.pop() if len(ts) == 1 else "mixed"
+        return t, arranged, size
+
 
 def ordered(ids, pos: dict) -> dict[str, list[str]]:
     """The objects in order along each of DIRECTIONS (ties broken by id)."""
@@ -395,10 +405,7 @@ class GenericSpace:
                     by_word.setdefault(t, []).append((ci, col[f"{pre}:type_word"], col[f"{pre}:type_in_yield"]))
                 elif r == "objs":
                     ids = a.split("+")
-                    t, arranged, size = ctx.groups.get(a, (None, "other", len(ids)))
-                    if t is None:
-                        ts = {ctx.type.get(x, "") for x in ids}
-                        t = ts.pop() if len(ts) == 1 else "mixed"
+                    t, arranged, size = ctx.group(a)
                     fs += [f"{pre}:type={t}", f"{pre}:size={min(size, MAX_SIZE)}", f"{pre}:arranged={arranged}"]
                     fs += [f"{pre}:place={q}" for q in ctx.group_place.get(a, ())]
                     for q in ctx.group_place.get(a, ()):
