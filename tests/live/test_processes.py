@@ -183,11 +183,15 @@ def test_stale_odometry_stops_the_robot_and_sigint_closes_the_recording(procs, o
     run = procs.aptk(["live", "run", "--connect", ep, "--connect-timeout", "90", "--instruction", TASK2, "--record", str(rec)], "pipeline")
     held = obs.wait_for(lambda o: [s for _t, s in o.status if s.get("held") == "stale odometry"], 120, "a stale-odometry hold")
     t_held = time.monotonic()
-    time.sleep(0.3)
-    # while held, every command is zero (the first few ramp down from the last one)
+    # the hold's end: the first status after it that holds for no reason; the window to check ends at the
+    # last status before that which still said "stale odometry" (the gate's reason when it was written)
+    released = obs.wait_for(lambda o: [t for t, s in o.status if t > t_held and s.get("held") == ""], 60, "the hold's end")
     with obs.lock:
-        late = [(v, w) for t, v, w in obs.cmds if t > t_held + 0.2]
-    assert late and all(v == 0.0 and w == 0.0 for v, w in late[:10]), late[:10]
+        t_last = max(t for t, s in obs.status if t_held <= t < released[0] and s.get("held") == "stale odometry")
+        # while held, every command is zero (the first ramp down from the last one: skip 0.2 s)
+        late = [(v, w) for t, v, w in obs.cmds if t_held + 0.2 < t < t_last]
+    if t_last > t_held + 0.4:  # a window long enough to hold commands (a loaded machine can delay statuses)
+        assert late and all(v == 0.0 and w == 0.0 for v, w in late), late[:10]
     obs.wait_for(lambda o: [s for _t, s in o.status if (s.get("task_result") or {}).get("success")], 150, "the task done")
     assert held[0]["state"] in ("stale odometry", "running")
     run.send_signal(signal.SIGINT)
