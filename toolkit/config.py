@@ -33,6 +33,9 @@ class RunConfig:
     compute: str = "measured"  # the closed loop's clock: "measured" (wall time here) or a compute profile (husky-2019)
     commitment: bool = True  # the policy keeps its target while it makes headway (toolkit/planning/policy.py)
     depth_obstacles: bool = True  # the camera's depth image marks obstacles in the planning grid (planning/depth.py)
+    # > 0: each map particle's pose graph keeps at most this many pose nodes, older ones marginalized out
+    # (mapping/metric.py; bounded memory over a long live run); 0 keeps all (replay and the closed loop)
+    pose_window: int = 0
 
     def __post_init__(self) -> None:
         _check_types(self)
@@ -54,6 +57,8 @@ class RunConfig:
             v = getattr(self, name)
             if not lo <= v <= hi:
                 raise ConfigError(f"config: {name} must be in {lo}..{hi}, got {v}")
+        if 0 < self.pose_window < 4:
+            raise ConfigError(f"config: pose_window must be 0 (keep every pose) or at least 4, got {self.pose_window}")
 
     def replace(self, **kw) -> "RunConfig":
         return dataclasses.replace(self, **kw)
@@ -94,7 +99,7 @@ class RunConfig:
 
 
 _INT_RANGES = (("seed", 0, 2**63 - 1), ("keyframe_stride", 1, 10_000), ("keyframe_capacity", 1, 100_000),
-               ("image_width", 16, 4096), ("image_height", 12, 4096), ("max_cycles", 1, 10_000_000))
+               ("pose_window", 0, 1_000_000), ("image_width", 16, 4096), ("image_height", 12, 4096), ("max_cycles", 1, 10_000_000))
 _KINDS = {"int": (int,), "float": (int, float), "str": (str,), "bool": (bool,), "float | None": (int, float, type(None))}
 
 

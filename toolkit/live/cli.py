@@ -46,6 +46,8 @@ def register(sub) -> None:
     p2.add_argument("--bounds", metavar="XMIN,YMIN,XMAX,YMAX", help="the map area (default: from the robot's /sim/world)")
     p2.add_argument("--particles", type=int, default=None, help="particles of the semantic map (default 10)")
     p2.add_argument("--seed", type=int, default=None, help="seed of every random choice (default 0)")
+    p2.add_argument("--pose-window", type=int, default=None, metavar="N",
+                    help="pose nodes each map particle keeps, older ones marginalized (default: the config's, else 120; 0 keeps all)")
     p2.add_argument("--config", metavar="PATH", help="a RunConfig as TOML or YAML; flags override it")
     p2.add_argument("--namespace", default="/", help="prefix of every key, as zenoh-bridge-ros2dds --namespace")
     p2.add_argument("--quiet", action="store_true", help="print only the summary")
@@ -134,7 +136,11 @@ def cmd_run(args) -> int:
     from .node import PipelineNode
     from .transport import ZenohTransport
 
+    from .node import LIVE_POSE_WINDOW
+
     cfg = base_config(args).replace(mode=args.mode)
+    # a live run is bounded unless told otherwise: the config's window, else the live default
+    cfg = cfg.replace(pose_window=args.pose_window if args.pose_window is not None else (cfg.pose_window or LIVE_POSE_WINDOW))
     if not 0 < args.connect_timeout <= 3600:
         from ..errors import ConfigError
 

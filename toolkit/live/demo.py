@@ -21,7 +21,7 @@ from ..errors import ConfigError
 from ..replay.closed_loop import protocol
 from ..replay.compare import ap_ep_table
 from ..sim.world import load_world
-from .node import PipelineNode
+from .node import LIVE_POSE_WINDOW, PipelineNode
 from .transport import ZenohTransport, free_port
 from ..resources import package_dir
 
@@ -49,7 +49,7 @@ def run_mode(world_name: str, mode: str, out: Path, *, rate: float, camera_hz: f
     world = load_world(world_name)
     tasks = protocol(world)
     port = free_port()
-    cfg = RunConfig(mode=mode, seed=seed, particles=20 if world.environment == "outdoor" else 10)
+    cfg = RunConfig(mode=mode, seed=seed, particles=20 if world.environment == "outdoor" else 10, pose_window=LIVE_POSE_WINDOW)
     with (out / f"robot-{mode}.log").open("w") as log:
         robot = start_robot(world_name, port, rate=rate, camera_hz=camera_hz, seed=seed, log=log)
         t = None

@@ -55,6 +55,9 @@ if TYPE_CHECKING:
 
 STATUS_PERIOD_S = 0.5  # wall seconds between status messages while nothing else happens
 CYCLES_KEPT = 20_000  # per-cycle timings kept for the result's percentiles (a long run stays bounded)
+# pose nodes each map particle keeps (RunConfig.pose_window): a live run has no end, and a pose graph
+# that keeps every pose grows in memory and update cost with it; 120 bounds a layer's graph near 1.5 MB
+LIVE_POSE_WINDOW = 120
 
 
 @dataclass(frozen=True)

@@ -62,6 +62,9 @@ class MapConfig:
     huber_k: float = 1.345  # > 0: Huber kernel (in sigmas) on detection factors; 0: plain Gaussian
     landmark_prior_sigma: float = 10.0  # weak prior that keeps a landmark's first linearization sane
     share_layers: bool = True  # copy-on-write metric layers; False gives every particle its own (benchmark baseline)
+    # > 0: a layer keeps at most this many pose nodes, marginalizing the older half out when it has more
+    # (bounded memory and update cost over a long live run); 0 keeps every pose (replay, closed loop)
+    pose_window: int = 0
     # keyframes
     keyframe_stride: int = 5
     keyframe_capacity: int = 200
@@ -84,6 +87,8 @@ class MapConfig:
             raise ConfigError("map config: false_detection_rate must be in (0, p_detect)")
         if not (0.0 < self.exist_floor <= self.exist_threshold < 1.0) or self.exist_clamp <= 0:
             raise ConfigError("map config: need 0 < exist_floor <= exist_threshold < 1 and a positive exist_clamp")
+        if self.pose_window != 0 and self.pose_window < 4:
+            raise ConfigError(f"map config: pose_window must be 0 (unbounded) or at least 4, got {self.pose_window}")
         if self.keyframe_stride < 1 or self.keyframe_capacity < 2:
             raise ConfigError("map config: keyframe_stride must be >= 1 and keyframe_capacity >= 2")
 

@@ -5,6 +5,12 @@ Particles whose association histories are identical hold the *same* layer object
 with ``gtsam.ISAM2(other)`` only when its holders diverge (copy on write). That keeps the number of
 iSAM2 updates per frame at the number of distinct histories, not the number of particles, and is exact.
 
+With ``MapConfig.pose_window`` > 0 (the live node's setting) a layer keeps at most that many pose nodes:
+the older half is marginalized out into one linear prior on what it touched (the oldest kept pose and the
+landmarks it saw: GTSAM's partial elimination, held as a ``LinearContainerFactor``) and the iSAM2 is rebuilt
+from the rest, so memory and the per-update cost stay bounded over a long run. Landmarks are never dropped.
+The default 0 keeps every pose (offline replay and the closed loop).
+
 Heights are filtered outside the graph: with planar robot poses a landmark's z does not depend on any
 pose variable, so the 3D problem splits exactly into the 2D pose/landmark graph plus a scalar Kalman
 filter per landmark (the xy-z correlation of one observation is dropped; see docs/mapping.md).
@@ -80,9 +86,15 @@ class MetricLayer:
     def __init__(self, cfg: MapConfig) -> None:
         self.cfg = cfg
         self.isam = gtsam.ISAM2()
+        # the pose nodes in the graph, oldest first: X(id), the frame stamp and odometry of each
+        self.node_ids: list[int] = []
         self.node_stamps: list[int] = []
         self.node_odom: list[np.ndarray] = []
-        self.live = -1  # index of the newest pose node of a live (not re-analysed) frame
+        self.next_node = 0
+        self.marginalized = 0  # pose nodes marginalized out (pose_window)
+        self._marginal_factors = 0  # the first factors of the graph that hold marginalized poses (0 or 1)
+        self.live = -1  # id of the newest pose node of a live (not re-analysed) frame
+        self.live_odom = np.zeros(3)  # its odometry
         self.last_est = np.zeros(3)  # estimate of that node
         self.mean = np.zeros((0, 3))
         self.cov = np.zeros((0, 3, 3))
@@ -99,9 +111,14 @@ class MetricLayer:
         new = MetricLayer.__new__(MetricLayer)
         new.cfg = self.cfg
         new.isam = gtsam.ISAM2(self.isam)  # pickle and deepcopy do not work on iSAM2
+        new.node_ids = list(self.node_ids)
         new.node_stamps = list(self.node_stamps)
         new.node_odom = list(self.node_odom)
+        new.next_node = self.next_node
+        new.marginalized = self.marginalized
+        new._marginal_factors = self._marginal_factors
         new.live = self.live
+        new.live_odom = self.live_odom
         new.last_est = self.last_est.copy()
         for name in ("mean", "cov", "alpha", "extent", "n_obs", "slot_logmiss", "exist"):
             setattr(new, name, getattr(self, name).copy())
@@ -150,21 +167,22 @@ class MetricLayer:
         """The robot pose (map, x y yaw) this layer believes for odometry reading ``odom``."""
         if self.live < 0:
             return None
-        return compose(self.last_est, between(self.node_odom[self.live], odom))
+        return compose(self.last_est, between(self.live_odom, odom))
 
     def past_pose(self, stamp_ns: int, odom: np.ndarray) -> np.ndarray | None:
         if not self.node_stamps:
             return None
-        i = self._nearest_node(stamp_ns)
-        est = self.isam.calculateEstimatePose2(X(i))
-        return compose(np.array([est.x(), est.y(), est.theta()]), between(self.node_odom[i], odom))
+        p = self._nearest_node(stamp_ns)
+        est = self.isam.calculateEstimatePose2(X(self.node_ids[p]))
+        return compose(np.array([est.x(), est.y(), est.theta()]), between(self.node_odom[p], odom))
 
     def drift_since_node(self, odom: np.ndarray) -> float:
         if self.live < 0:
             return 0.0
-        return float(np.hypot(*(odom[:2] - self.node_odom[self.live][:2])))
+        return float(np.hypot(*(odom[:2] - self.live_odom[:2])))
 
     def _nearest_node(self, stamp_ns: int) -> int:
+        """The position (in ``node_ids``) of the last node at or before ``stamp_ns``, else the nearest."""
         st = np.asarray(self.node_stamps)
         before = np.nonzero(st <= stamp_ns)[0]
         return int(before[-1]) if len(before) else int(np.argmin(np.abs(st - stamp_ns)))
@@ -179,29 +197,36 @@ class MetricLayer:
         return gtsam.noiseModel.Diagonal.Sigmas(np.array([sx, sy, sth]))
 
     def _pose_node(self, fo: FrameObservations, graph, values) -> tuple[int, np.ndarray]:
-        """The pose node for this frame: reuse one at the same stamp, else add it with its factor."""
+        """The pose node (its id) for this frame: reuse one at the same stamp, else add it with its factor."""
         if self.node_stamps:
             if fo.stamp_ns in self.node_stamps:
-                i = self.node_stamps.index(fo.stamp_ns)
+                i = self.node_ids[self.node_stamps.index(fo.stamp_ns)]
                 est = self.isam.calculateEstimatePose2(X(i))
                 return i, np.array([est.x(), est.y(), est.theta()])
             # a re-analysed past frame links to the node before it; a live frame to the newest
-            j = self._nearest_node(fo.stamp_ns) if fo.past or self.live < 0 else self.live
+            if fo.past or self.live < 0:
+                p = self._nearest_node(fo.stamp_ns)
+                j, odom_j = self.node_ids[p], self.node_odom[p]
+            else:
+                j, odom_j = self.live, self.live_odom
             est_j = self.isam.calculateEstimatePose2(X(j))
-            delta = between(self.node_odom[j], fo.odom)
-            i = len(self.node_stamps)
+            delta = between(odom_j, fo.odom)
+            i = self.next_node
             graph.add(gtsam.BetweenFactorPose2(X(j), X(i), gtsam.Pose2(*delta), self._odom_noise(delta)))
             guess = compose(np.array([est_j.x(), est_j.y(), est_j.theta()]), delta)
         else:
-            i = 0
+            i = self.next_node
             guess = fo.believed.copy()
             noise = gtsam.noiseModel.Diagonal.Sigmas(np.asarray(self.cfg.prior_sigmas, dtype=float))
             graph.add(gtsam.PriorFactorPose2(X(0), gtsam.Pose2(*guess), noise))
         values.insert(X(i), gtsam.Pose2(*guess))
+        self.next_node = i + 1
+        self.node_ids.append(i)
         self.node_stamps.append(fo.stamp_ns)
         self.node_odom.append(fo.odom.copy())
         if not fo.past:
             self.live = i
+            self.live_odom = self.node_odom[-1]
         return i, guess
 
     def apply(self, fo: FrameObservations, entries: tuple) -> list[int]:
@@ -243,6 +268,54 @@ class MetricLayer:
         self._refresh(touched)
         self.version += 1
         return out
+
+    def over_window(self) -> bool:
+        """More pose nodes than ``pose_window`` (never with the default 0): ``bound_poses`` is due."""
+        w = self.cfg.pose_window
+        return w > 0 and len(self.node_ids) > w
+
+    def bound_poses(self) -> int:
+        """Marginalize out the oldest pose nodes (never the live one), keeping the newest half of the
+        window, and rebuild the iSAM2 from the rest plus their marginal; returns how many went.
+
+        The factors on the old poses, and the marginal factor an earlier call left, are linearized at the
+        current estimate; the old poses are eliminated (exact for the linearized problem) and what remains
+        on the variables they touched (the oldest kept pose, the landmarks they saw) becomes one Gaussian
+        factor held at its linearization point (``LinearContainerFactor``). One such factor at most: its
+        size is bounded by the landmarks', not by the run's length."""
+        keep_n = self.cfg.pose_window // 2
+        order = [p for p in range(len(self.node_ids)) if self.node_ids[p] != self.live]
+        drop = {X(self.node_ids[p]) for p in order[: max(0, len(self.node_ids) - keep_n)]}
+        if not drop:
+            return 0
+        est = self.isam.calculateEstimate()
+        factors = self.isam.getFactorsUnsafe()
+        old, kept = gtsam.NonlinearFactorGraph(), gtsam.NonlinearFactorGraph()
+        for k in range(factors.size()):
+            f = factors.at(k)
+            if f is None:
+                continue
+            (old if k < self._marginal_factors or any(key in drop for key in f.keys()) else kept).add(f)
+        lin = old.linearize(est)
+        sep = [key for key in lin.keyVector() if key not in drop]
+        graph = gtsam.NonlinearFactorGraph()  # the marginal first: its index stays below _marginal_factors
+        if sep:
+            graph.add(gtsam.LinearContainerFactor(gtsam.JacobianFactor(lin.marginal(sep)), est))
+        self._marginal_factors = graph.size()
+        graph.push_back(kept)
+        values = gtsam.Values(est)
+        for key in drop:
+            values.erase(key)
+        self.isam = gtsam.ISAM2()
+        self.isam.update(graph, values)
+        keep = [p for p in range(len(self.node_ids)) if X(self.node_ids[p]) not in drop]
+        self.node_ids = [self.node_ids[p] for p in keep]
+        self.node_stamps = [self.node_stamps[p] for p in keep]
+        self.node_odom = [self.node_odom[p] for p in keep]
+        self.marginalized += len(drop)
+        self._refresh([])
+        self.version += 1
+        return len(drop)
 
     def _new_landmark(self, fo, k, pose, c, s, values, graph, e) -> int:
         zb = fo.z_base[k]

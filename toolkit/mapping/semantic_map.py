@@ -323,11 +323,24 @@ class SemanticMap:
         self._hypothesis_negative_evidence(fo, view, mapped_idx, [s[1] for s in sigs])
         for p in self.particles:
             p.follow_parents(cfg.slot_sigma_xy)
+        marginalized = self._bound_poses() if cfg.pose_window else 0
         t1 = time.perf_counter()
         self.last_stats = {
             "observations": len(obs), "layers": len({id(p.layer) for p in self.particles}), "isam_updates": updates,
+            "marginalized": marginalized,
             "associate_s": t_assoc - t0, "metric_s": t_metric - t_assoc, "negative_s": t1 - t_metric, "total_s": t1 - t0,
         }
+
+    def _bound_poses(self) -> int:
+        """``pose_window``: one layer a frame (the one with the most pose nodes over the window) has its
+        oldest poses marginalized, so the rebuilds of layers that grew in step are spread over frames."""
+        layers: dict[int, MetricLayer] = {}
+        for p in self.particles:
+            if p.layer.over_window():
+                layers.setdefault(id(p.layer), p.layer)
+        if not layers:
+            return 0
+        return max(layers.values(), key=lambda lay: len(lay.node_ids)).bound_poses()
 
     def _layer_likelihoods(self, lay: MetricLayer, fo: FrameObservations) -> dict:
         """What all holders of one layer share: the particle-frame observations and landmark likelihoods."""

@@ -101,7 +101,8 @@ class Pipeline:
 
             mc = MapConfig(particles=config.particles, resample_threshold=config.resample_threshold,
                            sensing_range=self.sensing_range, bounds=self.bounds,
-                           keyframe_stride=config.keyframe_stride, keyframe_capacity=config.keyframe_capacity)
+                           keyframe_stride=config.keyframe_stride, keyframe_capacity=config.keyframe_capacity,
+                           pose_window=config.pose_window)
             from ..mapping.streams import DecisionStreams
 
             # one stream per random decision (common random numbers): AP and EP differ only where maps do
