@@ -35,6 +35,7 @@ def test_lazy_sources_are_kept_as_references():
     f = make_frame(0, 0, 0, 0)
     object.__setattr__(f, "rgb_source", lambda: calls.append(1) or np.zeros((240, 320, 3), np.uint8))
     st.offer(f, f.base_pose, frozenset())
+    st.compress()  # the in-memory depth; the lazy RGB stays a reference, not read
     assert not calls and st.nbytes < 20_000
     next(iter(st)).frame().rgb
     assert calls == [1]
@@ -61,3 +62,23 @@ def test_reanalysis_maps_new_classes_from_past_frames_and_is_timed():
     seen.clear()
     m.reanalyze(detect_and_lift, {"mug"})
     assert seen == []  # already analysed for mugs
+
+
+def test_the_newest_keyframe_waits_raw_until_compressed_and_reads_the_same_either_way():
+    st = KeyframeStore(stride=1, capacity=4)
+    rng = np.random.default_rng(1)
+    f = make_frame(0, 0, 0, 0, depth=rng.uniform(0.3, 4.0, (240, 320)).astype(np.float32))
+    object.__setattr__(f, "rgb_source", rng.integers(0, 255, (240, 320, 3), dtype=np.uint8))
+    f.__dict__.pop("rgb", None)
+    st.offer(f, f.base_pose, frozenset())
+    kf = next(iter(st))
+    assert kf.raw and st.nbytes == 320 * 240 * 5  # rgb8 and uint16 millimetres, not yet PNG
+    before = kf.frame()
+    assert st.compress() == 1 and not kf.raw and st.nbytes < 320 * 240 * 5 and st.compress() == 0
+    after = kf.frame()
+    assert np.array_equal(before.rgb, after.rgb) and np.array_equal(before.rgb, f.rgb)
+    assert np.array_equal(before.depth, after.depth) and before.depth.dtype == after.depth.dtype == np.float32
+    before.rgb[:] = 0  # a reader's copy: the keyframe is not changed through it
+    assert np.array_equal(kf.frame().rgb, f.rgb)
+    st.offer(make_frame(0, 0, 0, 1), f.base_pose, frozenset())  # the next offer compresses what waited
+    assert [k.raw for k in st] == [False, True]

@@ -60,12 +60,14 @@ def test_the_window_bounds_every_layer_and_keeps_the_estimates():
     bounded, true_end = m, true
     for unbounded, _ in circle_run(cfg.replace(pose_window=0), frames):
         pass
-    # one layer is bounded per frame, so a layer may wait a frame per other layer over the window
-    assert biggest <= window + cfg.particles
+    # one layer is bounded per frame (at the next frame's start), so a layer may wait a frame per other
+    # layer over the window, and has this frame's node on top
+    assert biggest <= window + cfg.particles + 1
     assert all(lay.marginalized > 0 for lay in _layers(bounded))
+    assert bounded.marginalized >= frames - window  # the map's count of poses marginalized (all layers)
     # the graph: pose nodes, their odometry and detection factors, 4 landmarks and one marginal factor
-    assert values <= window + cfg.particles + len(BOXES)
-    assert factors <= 6 * (window + cfg.particles) + len(BOXES) + 1
+    assert values <= window + cfg.particles + 1 + len(BOXES)
+    assert factors <= 6 * (window + cfg.particles + 1) + len(BOXES) + 1
     assert max(len(lay.node_ids) for lay in _layers(unbounded)) == frames  # without it: a node a frame
     assert unbounded.particles[0].layer.isam.getFactorsUnsafe().size() > 3 * factors
     # the same map: every box found once, near where it is, and within a centimetre of the unbounded map's

@@ -84,7 +84,7 @@ def check(recording: Path, *, quiet: bool = True) -> CheckReport:
     from ..planning.controller import Controller
     from ..planning.executive import Executive
     from ..replay.metrics import TaskRecord
-    from .node import TaskState, decide, make_pipeline
+    from .node import TaskState, decide, make_pipeline, map_upkeep
 
     with tempfile.TemporaryDirectory(prefix="aptk-live-check-") as tmp:
         if recording.is_dir():
@@ -113,6 +113,7 @@ def check(recording: Path, *, quiet: bool = True) -> CheckReport:
                 raise CheckError(f"{recording}: the live run stepped on frame {frame.stamp_ns} before any instruction")
             res = pipe.step(frame)
             dec = decide(pipe, ex, task, res, frame)
+            map_upkeep(pipe)  # where the live node does it
             seen += 1
             if _dets(res) == s.get("detections"):
                 rep.detections_same += 1

@@ -89,6 +89,16 @@ def make_pipeline(config: RunConfig, bounds, sensing_range: float):
     return Pipeline(config, bounds, sensing_range=sensing_range, view=view)
 
 
+def map_upkeep(pipe) -> None:
+    """What the map's update left for later (the new keyframe's PNG, the pose window's marginalization),
+    done once a cycle's command is out: off the frame-to-command path, and at the point the map would
+    do it anyway (before its next change), so ``check`` stepping the recording calls it there too."""
+    from ..mapping.semantic_map import SemanticMap
+
+    if isinstance(pipe.map, SemanticMap):
+        pipe.map.upkeep()
+
+
 @dataclass
 class TaskState:
     text: str
@@ -341,6 +351,7 @@ class PipelineNode:
         self._first_latency, self._first_wall = None, None
 
         def report() -> None:  # once the first command is out: status, map and viewer cost no latency
+            map_upkeep(pipe)
             self.publish_status()
             top = pipe.top_world()
             target = res.behavior.target if res.behavior else None

@@ -104,6 +104,8 @@ class SemanticMap:
         self._gate = float(2.0 * gammaincinv(1.5, cfg.gate_probability))  # chi-square(3) quantile
         self.frames = 0
         self.resamples = 0
+        self.marginalized = 0  # pose nodes marginalized (pose_window), all layers
+        self._upkeep_due = False
         self.last_stats: dict[str, float] = {}
 
     # -- inputs --------------------------------------------------------------------------------
@@ -115,6 +117,7 @@ class SemanticMap:
 
     def annotate(self, annotations: Iterable[Annotation]) -> None:
         """Add language annotations; particles that do not satisfy one sample a hypothesis for it."""
+        self.upkeep()
         for a in annotations:
             why = hyp.check_annotation(a)
             if why:
@@ -165,6 +168,7 @@ class SemanticMap:
 
     def observe(self, frame: Frame, observations: Sequence[Observation3D], mapped_classes: Iterable[str]) -> None:
         """Update every particle from one frame: association, weights, negative evidence, resampling."""
+        self.upkeep()
         mapped = {c for c in mapped_classes if c in BY_NAME}
         self.mapped |= mapped
         odom = self._odom if self._odom is not None else frame.base_pose
@@ -187,6 +191,7 @@ class SemanticMap:
             new = classes - kf.mapped
             if not new:
                 continue
+            self.upkeep()
             frame = kf.frame()
             obs = [o for o in detect_and_lift(frame) if o.class_name in new]
             self._update(frame, View(frame, self.config), obs, new, kf.odom, past=True)
@@ -323,17 +328,30 @@ class SemanticMap:
         self._hypothesis_negative_evidence(fo, view, mapped_idx, [s[1] for s in sigs])
         for p in self.particles:
             p.follow_parents(cfg.slot_sigma_xy)
-        marginalized = self._bound_poses() if cfg.pose_window else 0
+        self._upkeep_due = bool(cfg.pose_window)
         t1 = time.perf_counter()
         self.last_stats = {
             "observations": len(obs), "layers": len({id(p.layer) for p in self.particles}), "isam_updates": updates,
-            "marginalized": marginalized,
             "associate_s": t_assoc - t0, "metric_s": t_metric - t_assoc, "negative_s": t1 - t_metric, "total_s": t1 - t0,
         }
 
+    def upkeep(self) -> int:
+        """Work an update leaves for later, done before the next change to the map, or earlier by a
+        caller with time to spare (the live node, once a cycle's command is out): compress the newest
+        keyframe; with ``pose_window``, marginalize the oldest poses of one layer over the window.
+        Returns the poses marginalized. Where it runs does not change the map: always after the update
+        that made it due and before the next observe, annotate or re-analysis."""
+        self.keyframes.compress()
+        if not self._upkeep_due:
+            return 0
+        self._upkeep_due = False
+        n = self._bound_poses()
+        self.marginalized += n
+        return n
+
     def _bound_poses(self) -> int:
-        """``pose_window``: one layer a frame (the one with the most pose nodes over the window) has its
-        oldest poses marginalized, so the rebuilds of layers that grew in step are spread over frames."""
+        """One layer a frame (the one with the most pose nodes over the window) has its oldest poses
+        marginalized, so the rebuilds of layers that grew in step are spread over frames."""
         layers: dict[int, MetricLayer] = {}
         for p in self.particles:
             if p.layer.over_window():

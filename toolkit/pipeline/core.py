@@ -218,7 +218,7 @@ class Pipeline:
             pts = run("obstacles", lambda: depth_points(frame.depth, frame.intrinsics, camera))
             self.grid.update_depth(pts.obstacles, pts.floor)
         if self.policy.infers_behaviors:
-            per_world = run("behavior", lambda: [(h, self.grounder.behaviors(grounding, h)) for h in hyps])
+            per_world = run("behavior", lambda: self._behaviors(grounding, hyps))
         else:
             per_world = []
         cands, best = run("policy", lambda: self.policy.choose(per_world, robot, top))
@@ -235,6 +235,20 @@ class Pipeline:
                           predicted_objects=sum(1 for o in top.objects if o.is_predicted) if top else 0,
                           effective_sample_size=float(self.map.effective_sample_size()),
                           grounding_text=grounding.text)
+
+    def _behaviors(self, grounding: Grounding, hyps: list[WorldHypothesis]) -> list[tuple[WorldHypothesis, list[Behavior]]]:
+        """Each world's behaviors. Worlds equal in all that grounding reads (objects, relations, robot
+        pose: particles that share a metric layer and their hypotheses, about half of them) are
+        inferred once; the result is the same as inferring each."""
+        memo: dict[tuple, list[Behavior]] = {}
+        out = []
+        for h in hyps:
+            key = (h.objects, h.relations, h.robot_pose)
+            got = memo.get(key)
+            if got is None:
+                got = memo[key] = list(self.grounder.behaviors(grounding, h))
+            out.append((h, list(got)))
+        return out
 
     def _warm_up(self) -> None:
         """Start-up work a robot does before the first command, so no run pays it inside a timed cycle
