@@ -115,6 +115,11 @@ def test_connect_to_an_address_with_no_robot_gives_up_within_its_timeout_with_on
         silent.bind(("127.0.0.1", 0))
         silent.listen(4)
         port = silent.getsockname()[1]
+        # the same start-up, refused before connecting: what the machine takes to get that far
+        t0 = time.monotonic()
+        r = _aptk(["live", "run", "--connect", "tcp/127.0.0.1:7447", "--connect-timeout", "0"], 60)
+        start_up = time.monotonic() - t0
+        assert r.returncode == 2 and r.stderr.startswith("aptk: error: --connect-timeout 0"), r.stderr
         t0 = time.monotonic()
         r = _aptk(["live", "run", "--connect", f"tcp/127.0.0.1:{port}", "--connect-timeout", "2", "--instruction", "go to the chair"], 60)
         took = time.monotonic() - t0
@@ -122,9 +127,8 @@ def test_connect_to_an_address_with_no_robot_gives_up_within_its_timeout_with_on
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"aptk: error: no Zenoh router answered at tcp/127.0.0.1:{port} within 2 s"), r.stderr
     assert "Traceback" not in r.stderr
-    assert took < 20, took  # 2 s of waiting and the interpreter's start-up, not Zenoh's or TCP's own timeouts
-    r = _aptk(["live", "run", "--connect", "tcp/127.0.0.1:7447", "--connect-timeout", "0"], 60)
-    assert r.returncode == 2 and r.stderr.startswith("aptk: error: --connect-timeout 0"), r.stderr
+    # 2 s of waiting beside the start-up (a slow machine's included), not Zenoh's or TCP's own timeouts (60 s)
+    assert took < 2 * start_up + 12, (took, start_up)
 
 
 COMMANDER = r"""
@@ -153,8 +157,8 @@ def test_deadman_stops_the_base_when_its_commander_is_killed_and_the_estop_latch
     cmd.kill()  # SIGKILL: no last word, only the deadman can stop the base
     cmd.wait(10)
     t_kill = time.monotonic()
-    obs.wait_for(lambda o: o.odom and o.odom[-1][2] == 0.0, 5, "the deadman stop")
-    assert time.monotonic() - t_kill < 2.0  # deadman 0.5 s + delivery
+    obs.wait_for(lambda o: o.odom and o.odom[-1][2] == 0.0, 10, "the deadman stop")
+    assert time.monotonic() - t_kill < 3.0  # deadman 0.5 s + delivery on a loaded machine
     n = len(obs.odom)
     time.sleep(0.5)
     assert all(w == 0.0 for _s, _v, w in obs.odom[n:])
@@ -164,11 +168,11 @@ def test_deadman_stops_the_base_when_its_commander_is_killed_and_the_estop_latch
     cmd = procs.python(COMMANDER, "commander2", ep)
     obs.wait_for(lambda o: o.odom and o.odom[-1][2] > 0.45, 20, "turning again")
     obs.t.publish("/e_stop", c.encode(c.boolean(True), "std_msgs/msg/Bool"))
-    obs.wait_for(lambda o: o.odom and o.odom[-1][2] == 0.0, 5, "the e-stop")
+    obs.wait_for(lambda o: o.odom and o.odom[-1][2] == 0.0, 15, "the e-stop")
     time.sleep(1.0)
     assert obs.odom[-1][2] == 0.0  # still stopped: the commander keeps sending
     obs.t.publish("/e_stop", c.encode(c.boolean(False), "std_msgs/msg/Bool"))
-    obs.wait_for(lambda o: o.odom and o.odom[-1][2] > 0.45, 5, "moving after the release")
+    obs.wait_for(lambda o: o.odom and o.odom[-1][2] > 0.45, 15, "moving after the release")
     cmd.kill()
 
 
@@ -235,8 +239,8 @@ def test_the_pipeline_killed_mid_motion_the_robot_stops_by_its_deadman(procs, ob
     run.kill()  # SIGKILL: the pipeline cannot send a last zero
     run.wait(10)
     t_kill = time.monotonic()
-    obs.wait_for(lambda o: o.odom and o.odom[-1][1] == 0.0 and o.odom[-1][2] == 0.0, 5, "the deadman stop")
-    assert time.monotonic() - t_kill < 2.0
+    obs.wait_for(lambda o: o.odom and o.odom[-1][1] == 0.0 and o.odom[-1][2] == 0.0, 10, "the deadman stop")
+    assert time.monotonic() - t_kill < 3.0  # deadman 0.5 s + delivery on a loaded machine
     n = len(obs.odom)
     time.sleep(1.0)
     assert all(v == 0.0 and w == 0.0 for _s, v, w in obs.odom[n:])

@@ -217,9 +217,14 @@ def test_a_frame_is_taken_without_waiting_for_partners_that_cannot_be_nearer():
     assert f is not None and f.scan.stamp_ns == T0 + 15 * MS
 
 
-def test_a_new_command_goes_out_at_once_with_its_latency_and_within_the_limits():
+def test_a_new_command_goes_out_at_once_with_its_latency_and_within_the_limits(monkeypatch):
+    import toolkit.live.frames as frames
+
     from toolkit.live.safety import CommandGate
 
+    # the robot clock runs on with the wall clock between /clock messages: frozen here, so that a loaded
+    # machine pausing this test cannot make the data stale or the latency long
+    monkeypatch.setattr(frames.time, "monotonic", lambda: 1000.0)
     c, M = Codec(), Codec().msgs
     L = Latest(c)
     sent = []
@@ -230,7 +235,7 @@ def test_a_new_command_goes_out_at_once_with_its_latency_and_within_the_limits()
     assert gate.hold_reason() == ""
     lat = gate.set(0.5, 0.0, T0 - 40 * MS)  # the gate thread is not even started: the caller sends it
     assert len(sent) == 1 and sent[0][0] == "/cmd_vel"
-    assert lat is not None and 0.04 <= lat < 1.0 and list(gate.stats.latencies_s) == [lat]
+    assert lat == pytest.approx(0.04) and list(gate.stats.latencies_s) == [lat]
     assert 0 < sent[0][1] <= Limits().a_max * Limits().period_s + 1e-9  # ramped from standstill
     L.on_message(TOPIC_ESTOP, c.encode(c.boolean(True), BOOL))
     assert gate.set(0.5, 0.0) is None and sent[-1][1:] == (0.0, 0.0)  # the e-stop zeroes it, no ramp
