@@ -62,6 +62,28 @@ def fmt_ci(r: dict) -> str:
     return f"{r['median']:.2f} [{r['lo']:.2f}, {r['hi']:.2f}] (n={r['n']})"
 
 
+def markdown(doc: dict, key: str) -> str:
+    """The docs' tables: per family (with the models each family's episodes ran on), then per episode."""
+    eps = sorted((e for e in doc["episodes"].values() if e["config_key"] == key),
+                 key=lambda e: (e["family"], e["world_seed"], e["seed"], e["mode"]))
+    lines = ["| family | pairs | AP both tasks | EP both tasks | first task AP/EP, median [95% CI] (n) | second task AP/EP | models |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for fam, s in summarize(doc["episodes"], key).items():
+        models = sorted({e["models"] for e in eps if e["family"] == fam})
+        lines.append(f"| {fam} | {s['pairs']} | {s['ap_both_tasks']}/{s['pairs']} | {s['ep_both_tasks']}/{s['pairs']} | "
+                     f"{fmt_ci(s['first_task_ap_over_ep'])} | {fmt_ci(s['second_task_ap_over_ep'])} | {', '.join(models)} |")
+    lines += ["", "| family | world | mode | first s | second s | ok | cycles | bumps | switches | wall s | CPU s | models |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for e in eps:
+        t, c = e["table1"], e["counts"]
+        ok = t["first_task_success"] and t["second_task_success"]
+        times = [f"{v:.0f}" if v is not None and ok_ else "-" for v, ok_ in
+                 ((t["first_task_time_s"], t["first_task_success"]), (t["second_task_time_s"], t["second_task_success"]))]
+        lines.append(f"| {e['family']} | {e['world_seed']} | {e['mode'].upper()} | {times[0]} | {times[1]} | {'yes' if ok else 'no'} | "
+                     f"{c['cycles']} | {c['bumps']} | {c['target_switches']} | {e['wall_s']:.0f} | {e['cpu_s']:.0f} | {e['models']} |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--families", nargs="+", default=list(TEMPLATES), choices=TEMPLATES)
@@ -77,6 +99,7 @@ def main(argv=None) -> int:
     ap.add_argument("--merge", nargs="+", default=[], metavar="JSON",
                     help="first merge the episodes of these result files (parts run in parallel with --tag)")
     ap.add_argument("--summary", action="store_true", help="run nothing: summarize the episodes stored for this configuration")
+    ap.add_argument("--markdown", action="store_true", help="also print the summary and every episode as Markdown tables (docs/results.md)")
     args = ap.parse_args(argv)
     if args.summary:
         args.families = []
@@ -85,7 +108,8 @@ def main(argv=None) -> int:
     key = config_key(args)
     for part in args.merge:
         other = json.loads(Path(part).read_text())
-        doc["episodes"].update(other["episodes"])
+        doc["episodes"].update(other["episodes"])  # later files win: a re-run replaces an episode
+        doc.setdefault("models", []).extend(m for m in other.get("models", []) if m not in doc["models"])
         doc.setdefault("commands", []).extend(other.get("commands", []))
     if not args.summary:
         cmd = "python -m bench.pipeline_paired " + " ".join(argv if argv is not None else __import__("sys").argv[1:])
@@ -132,6 +156,8 @@ def main(argv=None) -> int:
         print(f"{fam:15s} pairs {s['pairs']:2d}: both tasks AP {s['ap_both_tasks']}/{s['pairs']}, EP {s['ep_both_tasks']}/{s['pairs']}; "
               f"first-task AP/EP median {fmt_ci(s['first_task_ap_over_ep'])} (target <= {s['target_ratio']}); "
               f"second-task {fmt_ci(s['second_task_ap_over_ep'])}")
+    if args.markdown:
+        print(markdown(doc, key))
     print(f"wrote {out}")
     return 0
 
