@@ -240,7 +240,7 @@ detectors:
   classes:
   - bucket
   cost_s: 0.002042
-  threshold: 0.3
+  threshold: 0.35
   calibration:
     bucket:
       a: 3.4078
