@@ -236,3 +236,29 @@ def test_cached_raw_outputs_give_the_banks_detections(tmp_path):
         assert [(d.class_name, d.box, d.score, d.evidence) for d in a] == [(d.class_name, d.box, d.score, d.evidence) for d in b]
         n += len(a)
     assert n > 0
+
+
+def test_cli_record_keep_calibrations_writes_thresholds_only(tmp_path, capsys):
+    import yaml
+
+    from toolkit.perception.report import THRESHOLD_GRID
+    from toolkit.perception.train import SMOKE_CONFIG, train_bank
+
+    out = tmp_path / "bank"
+    train_bank(out, ["ball", "box"], general=True, cfg=SMOKE_CONFIG, train_spec=D.SMOKE, quiet=True, log=lambda *a: None)
+    d = yaml.safe_load((out / "bank.yaml").read_text())
+    kept = {"a": 1.5, "b": -0.25, "base_rate": 0.4, "n": 99}
+    for e in d["detectors"]:
+        e["calibration"] = {c: dict(kept) for c in e["classes"]}
+        e["threshold"] = 0.7  # the pick below starts from the lowest of the grid
+    (out / "bank.yaml").write_text(yaml.safe_dump(d, sort_keys=False))
+    rc = main(["perception", "eval", "--bank", str(out / "bank.yaml"), "--smoke", "--record", "--keep-calibrations"])
+    assert rc == 0
+    assert "operating thresholds picked (calibrations kept) on smoke-calib" in capsys.readouterr().out
+    after = {e["name"]: e for e in yaml.safe_load((out / "bank.yaml").read_text())["detectors"]}
+    for name in ("ball", "box"):
+        assert after[name]["threshold"] in THRESHOLD_GRID
+        assert after[name]["calibration"][name] == kept  # not refitted
+    assert after["general"]["threshold"] == 0.7  # the multi-class detector keeps its own
+    meta = json.loads((out / "ball.json").read_text())["metrics"]
+    assert meta["thresholds_data"]["name"] == "smoke-calib" and "note" in meta["calibration_data"]

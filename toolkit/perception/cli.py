@@ -37,6 +37,8 @@ def register(sub) -> None:
     e.add_argument("--record", action="store_true",
                    help="pick the operating thresholds and fit the score calibrations on the calibration set, "
                         "write them into bank.yaml and the metrics into each detector's metadata JSON")
+    e.add_argument("--keep-calibrations", action="store_true",
+                   help="with --record: pick and write the operating thresholds only, keep the bank's score calibrations")
     e.add_argument("--save", type=Path, metavar="FILE", help="also write the result as JSON to FILE")
     e.add_argument("--quiet", action="store_true")
     e.set_defaults(func=_eval)
@@ -100,7 +102,7 @@ def _eval(args) -> int:
     calibration = None
     if args.record:  # operating points first: the evaluation below is at the thresholds it writes
         calibration = fit_operating_points(bank, D.build(D.SMOKE_CALIB if args.smoke else D.CALIB, quiet=quiet),
-                                           quiet=quiet)
+                                           quiet=quiet, calibrations=not args.keep_calibrations)
     result = evaluate_bank(bank, D.build(spec, quiet=quiet), quiet=quiet, outside=outside)
     if calibration is not None:
         result["calibration"] = calibration

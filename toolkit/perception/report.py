@@ -69,7 +69,9 @@ def evaluate_outside(bank, data, *, quiet: bool = False) -> dict:
     }
 
 
-# Operating thresholds tried on the calibration set, and the recall a higher threshold may give up there
+# Operating thresholds tried on the calibration set, and the recall a higher threshold may give up
+# there. Giving up more (a fifth of it) halved the false positives but cost the closed loop: the map's
+# miss model expects the detectors' recall (docs/perception.md, "The third round").
 THRESHOLD_GRID = tuple(round(0.3 + 0.05 * k, 2) for k in range(9))  # 0.3 .. 0.7
 RECALL_GIVE = 0.02
 
@@ -91,24 +93,29 @@ def pick_threshold(bank, data, name: str) -> float:
     return best
 
 
-def fit_operating_points(bank, data, *, quiet: bool = False) -> dict:
+def fit_operating_points(bank, data, *, quiet: bool = False, calibrations: bool = True) -> dict:
     """On ``data`` (data.CALIB: scenes no detector was trained or selected on): each per-class
-    detector's operating threshold (pick_threshold), then every tiny detector's score calibration
-    (with its size model) at that threshold. Both are set on the bank's detectors (``bank.save()``
-    writes them); returns them as JSON, {"data", "thresholds", "detectors": {name: {class: calibration}}}."""
+    detector's operating threshold (pick_threshold; the multi-class general detector keeps its own:
+    raised on this rule, 0.30 -> 0.35, it cost the closed loop), then, with
+    ``calibrations``, every tiny detector's score calibration (with its size model) at that threshold.
+    Both are set on the bank's detectors (``bank.save()`` writes them); returns them as JSON,
+    {"data", "thresholds", "detectors": {name: {class: calibration}}} ("detectors" empty without
+    ``calibrations``: the bank keeps the ones it has)."""
     from .calibrate import Calibration
 
     names = [d.name for d in bank.detectors if isinstance(d, TinyDetector)]
     thresholds = {}
     for n in names:
         det = bank.get(n)
-        if len(det.classes) == 1:  # the multi-class general detector keeps its threshold
+        if len(det.classes) == 1:
             det.threshold = pick_threshold(bank, data, n)
         thresholds[n] = det.threshold
-    two_d = evaluate_2d(bank, data, quiet=quiet)
-    cals = {n: {c: s.calibration.to_json() for c, s in d.items()} for n, d in two_d.items()}
-    for n, d in cals.items():
-        bank.get(n).calibration = {c: Calibration.from_json(v, f"calibration of {n}/{c}") for c, v in d.items()}
+    cals: dict = {}
+    if calibrations:
+        two_d = evaluate_2d(bank, data, quiet=quiet)
+        cals = {n: {c: s.calibration.to_json() for c, s in d.items()} for n, d in two_d.items()}
+        for n, d in cals.items():
+            bank.get(n).calibration = {c: Calibration.from_json(v, f"calibration of {n}/{c}") for c, v in d.items()}
     return {"data": {"name": data.meta["name"], "version": data.version, "images": len(data)},
             "thresholds": thresholds, "detectors": cals}
 
@@ -200,8 +207,9 @@ def format_table(r: dict) -> str:
                          f"{sum(v['false_positives'] for v in d.values()) / max(1, o['data']['images']):.2f} false positives per frame")
     cal = r.get("calibration")
     if cal:
-        lines.append(f"operating thresholds and calibrations fitted on {cal['data']['name']} ({cal['data']['version']}, "
-                     f"{cal['data']['images']} images): "
+        what = "operating thresholds and calibrations fitted" if cal["detectors"] else \
+            "operating thresholds picked (calibrations kept)"
+        lines.append(f"{what} on {cal['data']['name']} ({cal['data']['version']}, {cal['data']['images']} images): "
                      + ", ".join(f"{n} {t:.2f}" for n, t in cal["thresholds"].items() if t != THRESHOLD_GRID[0]))
     return "\n".join(lines)
 
@@ -228,7 +236,12 @@ def record_metrics(bank, r: dict) -> None:
         else:
             metrics = {c: {k: v for k, v in r["classes"][c].items() if k in keep} for c in det.classes
                        if c in r["classes"]}
-        meta["metrics"] = {"data": r["data"], "per_class": metrics, "calibration_data": cal["data"]}
+        # a calibration kept (--keep-calibrations) keeps the record of the data it was fitted on; a new
+        # detector's file has none: its calibration in bank.yaml is the one of the detector it replaced
+        fitted_on = cal["data"] if det.name in cal["detectors"] else meta.get("metrics", {}).get(
+            "calibration_data", {"note": "bank.yaml keeps the calibration of the detector this one replaced"})
+        meta["metrics"] = {"data": r["data"], "per_class": metrics, "thresholds_data": cal["data"],
+                           **({"calibration_data": fitted_on} if fitted_on else {})}
         o = r.get("outside")
         if o and det.name in (o.get("multi_class") or {}):
             meta["metrics"]["outside"] = {"data": o["data"], "per_class": o["multi_class"][det.name]}
