@@ -1,7 +1,7 @@
 """Live runs: frame-to-command latency (AP and EP), transport cost per RGB-D frame, and a soak.
 
     .venv/bin/python -m bench.live_latency [--rate 1] [--camera-hz 15] [--latency-seconds 90]
-                                           [--soak 60] [--soak-keyframes 24] [--soak-only]
+                                           [--soak 60] [--soak-keyframes 24] [--soak-pose-window 48] [--soak-only]
 
 1. Transport: a 320x240 RGB-D frame (rgb8 Image + 16UC1 depth + camera_info + TF, clock, odometry)
    serialized with the codec, sent from a Zenoh router session to a client session over TCP on
@@ -18,10 +18,12 @@
 3. Soak (``--soak SECONDS``; 600 for the issue's 10 minutes): one AP run with instructions cycling and
    ``keyframe_capacity`` = ``--soak-keyframes`` (24 by default, so the store reaches its bound early in
    the soak: the default 200 needs about 1,000 cycles, 25 minutes at this cycle rate; the bound works
-   the same for any capacity); the pipeline process's RSS every 5 s and every status (keyframes,
-   latency) through a third Zenoh client; the RSS slope after the store first reached its capacity,
-   and over the second half (target: flat), and the latency in the first and second half (a backlog
-   would show as growing latency).
+   the same for any capacity) and ``pose_window`` = ``--soak-pose-window`` (48 by default: the live
+   run's 120 is reached only some 300 s in, with the graphs growing until then); the pipeline
+   process's RSS every 5 s and every status (keyframes, pose nodes, step, latency) through a third
+   Zenoh client; the RSS slope after both bounds were first reached, after the store's alone, and
+   over the second half (target: flat), and the step and latency in the first and second half (a
+   backlog would show as growing latency).
 Writes bench/results/live_latency.json. The bench runs about 4 minutes plus the soak.
 """
 
@@ -190,7 +192,8 @@ class StatusLog:
             d = json.loads(self.codec.decode(data, STRING).data)
             self.rows.append({"t_s": time.monotonic() - self.t0, "keyframes": d.get("keyframes"),
                               "keyframe_bytes": d.get("keyframe_bytes"), "cycles": d.get("cycles"),
-                              "latency_s": d.get("latency_s"), "dropped_frames": d.get("dropped_frames")})
+                              "latency_s": d.get("latency_s"), "dropped_frames": d.get("dropped_frames"),
+                              "pose_nodes": d.get("pose_nodes"), "step_s": (d.get("timings_s") or {}).get("cycle")})
 
         self.t.subscribe(TOPIC_STATUS, on)
 
@@ -275,6 +278,11 @@ def slope_mb_per_min(samples: list[dict], t_from: float) -> float | None:
     return float(np.polyfit([x["t_s"] for x in pts], [x["rss_mb"] for x in pts], 1)[0]) * 60
 
 
+def _median(v) -> float | None:
+    x = [a for a in v if a is not None]
+    return float(np.median(x)) if x else None
+
+
 def _ms(v) -> str:
     return "-" if v is None else f"{v * 1e3:.0f}"
 
@@ -288,6 +296,8 @@ def main(argv=None) -> int:
     ap.add_argument("--soak", type=float, default=60.0, help="soak seconds (600: the issue's 10 minutes; 0: none)")
     ap.add_argument("--soak-keyframes", type=int, default=24,
                     help="the soak's keyframe_capacity, small enough that the store fills early in the soak (default 24)")
+    ap.add_argument("--soak-pose-window", type=int, default=48,
+                    help="the soak's pose_window, small enough that the pose graphs fill it early in the soak (default 48)")
     ap.add_argument("--soak-only", action="store_true")
     ap.add_argument("--robot-nice", type=int, default=ROBOT_NICE, help=f"niceness of the robot process beside the pipeline (default {ROBOT_NICE})")
     args = ap.parse_args(argv)
@@ -348,13 +358,18 @@ def main(argv=None) -> int:
 
 def soak(args, work: Path) -> dict:
     cfg = work / "soak.toml"
-    cfg.write_text(f"keyframe_capacity = {int(args.soak_keyframes)}\n", encoding="utf-8")
+    cfg.write_text(f"keyframe_capacity = {int(args.soak_keyframes)}\npose_window = {int(args.soak_pose_window)}\n", encoding="utf-8")
     tasks = list(SOAK_TASKS) * 200
     e = live_run("ap", args.rate, args.camera_hz, work, tasks, timeout_s=args.soak, max_tasks=None,
                  sample=soak_sampler(args.soak), config=cfg, robot_nice=args.robot_nice)
     s, log = e["samples"], e["status_log"]
     cap = int(args.soak_keyframes)
     full = next((r["t_s"] for r in log if r["keyframes"] is not None and r["keyframes"] >= cap), None)
+    win = int(args.soak_pose_window)
+    # the pose graphs at their bound: the first status with a graph at the window (marginalizing from then on)
+    nodes = [(r["t_s"], r["pose_nodes"]) for r in log if r["pose_nodes"] is not None]
+    window_full = next((t for t, n in nodes if n >= win), None) if win else None
+    bound = None if full is None or (win and window_full is None) else max(full, window_full or 0.0)
     c, ct = e["counts"], e["counts"]["cycle_timing"]
     lat = [(r["t_s"], r["latency_s"]) for r in log if r["latency_s"] is not None]
     half = args.soak / 2
@@ -363,10 +378,14 @@ def soak(args, work: Path) -> dict:
     out = {"seconds": args.soak, "keyframe_capacity": cap, "cycles": c["cycles"],
            "tasks_ended": sum(1 for t in e["tasks"] if t["time_s"] is not None), "dropped_frames": c["dropped_frames"],
            "keyframes_at_end": c["keyframes"], "store_full_at_s": full,
+           "pose_window": win, "pose_window_full_at_s": window_full, "pose_nodes_max": max((n for _t, n in nodes), default=None),
+           "both_bounds_at_s": bound, "rss_slope_after_both_bounds_mb_per_min": slope_mb_per_min(s, bound) if bound is not None else None,
            "rss_mb": s, "rss_slope_after_full_mb_per_min": slope_mb_per_min(s, full) if full is not None else None,
            "rss_slope_second_half_mb_per_min": slope_mb_per_min(s, half),
            "latency_p50_first_half_s": float(np.median(first)) if first else None,
            "latency_p50_second_half_s": float(np.median(second)) if second else None,
+           "step_p50_first_half_s": _median([r["step_s"] for r in log if r["t_s"] < half]),
+           "step_p50_second_half_s": _median([r["step_s"] for r in log if r["t_s"] >= half]),
            "latency_p99_s": c["latency_p99_s"], "cycle_timing": ct, "cpu_s": e["cpu_s"], "bad_messages": c["bad_messages"],
            "keyframe_bytes_max": max((r["keyframe_bytes"] or 0 for r in log), default=None),
            "keyframes_over_time": [{"t_s": round(r["t_s"], 1), "keyframes": r["keyframes"], "bytes": r["keyframe_bytes"]}
@@ -374,14 +393,18 @@ def soak(args, work: Path) -> dict:
     sl, sl2 = out["rss_slope_after_full_mb_per_min"], out["rss_slope_second_half_mb_per_min"]
     rss_full = next((x["rss_mb"] for x in s if full is not None and x["t_s"] >= full), None)
     steady = [x for x in s[:-1] if x["t_s"] <= args.soak] or s  # the last sample may fall in the shutdown
-    print(f"soak {args.soak:.0f} s (AP, keyframe_capacity {cap}): {c['cycles']} cycles, {out['tasks_ended']} tasks ended; "
+    sl3 = out["rss_slope_after_both_bounds_mb_per_min"]
+    print(f"soak {args.soak:.0f} s (AP, keyframe_capacity {cap}, pose_window {win}): {c['cycles']} cycles, {out['tasks_ended']} tasks ended; "
           f"keyframe store full at {'-' if full is None else f'{full:.0f}'} s ({c['keyframes']} at the end, at most "
-          f"{(out['keyframe_bytes_max'] or 0) / 1e6:.1f} MB of images); RSS "
+          f"{(out['keyframe_bytes_max'] or 0) / 1e6:.1f} MB of images), pose graphs at their window at "
+          f"{'-' if window_full is None else f'{window_full:.0f}'} s (at most {out['pose_nodes_max']} nodes); "
+          f"RSS slope after both {'-' if sl3 is None else f'{sl3:+.2f}'} MB/min; RSS "
           f"{s[0]['rss_mb'] if s else '?'} MB at 5 s, {'-' if rss_full is None else rss_full} MB when full, "
           f"{steady[-1]['rss_mb'] if steady else '?'} MB at {steady[-1]['t_s'] if steady else '?'} s; "
           f"slope after full {'-' if sl is None else f'{sl:+.2f}'} MB/min "
           f"(second half {'-' if sl2 is None else f'{sl2:+.2f}'}); latency p50 {_ms(out['latency_p50_first_half_s'])} ms "
-          f"in the first half, {_ms(out['latency_p50_second_half_s'])} ms in the second, p99 {_ms(c['latency_p99_s'])} ms",
+          f"in the first half, {_ms(out['latency_p50_second_half_s'])} ms in the second (step p50 "
+          f"{_ms(out['step_p50_first_half_s'])} / {_ms(out['step_p50_second_half_s'])} ms), p99 {_ms(c['latency_p99_s'])} ms",
           flush=True)
     return out
 

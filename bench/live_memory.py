@@ -133,9 +133,9 @@ def main(argv=None) -> int:
     doc = {"cycles": args.cycles, "heap": args.heap, "runs": {}}
     for w in (0, args.window):
         r = doc["runs"][str(w)] = run(w, args.cycles, args.keyframes, args.heap)
+        heap = f" (Python heap {r['heap_mb_per_100_cycles_second_half']:+.3f})" if args.heap else ""
         print(f"pose_window {w:>4}: RSS {r['rss_mb_start']:.0f} -> {r['rss_mb_end']:.0f} MB, second half "
-              f"{r['rss_mb_per_100_cycles_second_half']:+.2f} MB/100 cycles (Python heap "
-              f"{r['heap_mb_per_100_cycles_second_half']:+.3f}); pose nodes at the end {r['pose_nodes_end']} "
+              f"{r['rss_mb_per_100_cycles_second_half']:+.2f} MB/100 cycles{heap}; pose nodes at the end {r['pose_nodes_end']} "
               f"(max {r['pose_nodes_max']}, {r['marginalized_end']} marginalized, up to {r['layers_max']} layers); step p50/p99 "
               f"{r['step_p50_first_half_s'] * 1e3:.0f}/{r['step_p99_first_half_s'] * 1e3:.0f} ms first half, "
               f"{r['step_p50_second_half_s'] * 1e3:.0f}/{r['step_p99_second_half_s'] * 1e3:.0f} ms second; "

@@ -79,6 +79,8 @@ def _live_task2(procs, tmp_path, *, inject: bool, extra: list[str] = ()) -> tupl
     assert ct["cycles"] == e["counts"]["cycles"] and 0 < ct["age_s_p50"] < ct["latency_s_p50"], ct
     assert ct["step_s_p50"] <= ct["in_node_s_p50"], ct
     assert 0 < e["counts"]["keyframes"] <= e["counts"]["keyframe_capacity"] == 200
+    assert e["config"]["pose_window"] == e["counts"]["pose_window"] == 120  # a live run bounds its pose graphs
+    assert 0 < e["counts"]["pose_nodes"] <= 120 + 10 + 1  # (a layer may wait a frame per other layer)
     assert 0 < e["counts"]["keyframe_bytes"] <= e["counts"]["keyframes"] * 320 * 240 * 5 * 1.01  # PNG pairs, at most raw
     assert rec.is_file() and not list(tmp_path.glob(".run.mcap*")), "no recording, or a temporary one left behind"
     return e, log_of(robot)
@@ -185,8 +187,10 @@ def test_stale_odometry_stops_the_robot_and_sigint_closes_the_recording(procs, o
     obs = observer_factory(port)
     rec = tmp_path / "run.mcap"
     run = procs.aptk(["live", "run", "--connect", ep, "--connect-timeout", "90", "--instruction", TASK2, "--record", str(rec)], "pipeline")
-    held = obs.wait_for(lambda o: [s for _t, s in o.status if s.get("held") == "stale odometry"], 120, "a stale-odometry hold")
-    t_held = time.monotonic()
+    # the hold's start: when the first status that says so arrived (not when this thread noticed it: a
+    # short hold may have sent its last such status by then)
+    t_held, first_held = obs.wait_for(lambda o: [(t, s) for t, s in o.status if s.get("held") == "stale odometry"], 120,
+                                      "a stale-odometry hold")[0]
     # the hold's end: the first status after it that holds for no reason; the window to check ends at the
     # last status before that which still said "stale odometry" (the gate's reason when it was written)
     released = obs.wait_for(lambda o: [t for t, s in o.status if t > t_held and s.get("held") == ""], 60, "the hold's end")
@@ -197,7 +201,7 @@ def test_stale_odometry_stops_the_robot_and_sigint_closes_the_recording(procs, o
     if t_last > t_held + 0.4:  # a window long enough to hold commands (a loaded machine can delay statuses)
         assert late and all(v == 0.0 and w == 0.0 for v, w in late), late[:10]
     obs.wait_for(lambda o: [s for _t, s in o.status if (s.get("task_result") or {}).get("success")], 150, "the task done")
-    assert held[0]["state"] in ("stale odometry", "running")
+    assert first_held["state"] in ("stale odometry", "running")
     run.send_signal(signal.SIGINT)
     assert run.wait(60) == 130, log_of(run)
     assert rec.is_file() and not list(tmp_path.glob(".run.mcap*"))

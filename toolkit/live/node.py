@@ -439,13 +439,18 @@ class PipelineNode:
                                              "grasped": grasped, "why": why}})
 
     def _keyframe_counts(self) -> dict[str, int | None]:
-        """The map's keyframe store against its bound: keyframes, capacity and the bytes its images take
-        (None for a store of another kind, which keeps its images elsewhere)."""
+        """The map's bounded stores against their bounds: keyframes, capacity and the bytes their images
+        take (None for a store of another kind, which keeps its images elsewhere); the most pose nodes a
+        particle's graph holds, and the pose window."""
         from ..mapping.keyframes import KeyframeStore
 
+        from ..mapping.semantic_map import SemanticMap
+
         store = self.pipe.map.keyframes if self.pipe is not None else None
+        smap = self.pipe.map if self.pipe is not None and isinstance(self.pipe.map, SemanticMap) else None
         return {"keyframes": len(store) if store is not None else 0, "keyframe_capacity": self.config.keyframe_capacity,
-                "keyframe_bytes": store.nbytes if isinstance(store, KeyframeStore) else None}
+                "keyframe_bytes": store.nbytes if isinstance(store, KeyframeStore) else None,
+                "pose_nodes": smap.pose_nodes() if smap is not None else None, "pose_window": self.config.pose_window}
 
     def cycle_timing(self) -> dict[str, Any]:
         """p50 and p99 of each part of the decisions' latency (the newest CYCLES_KEPT cycles): the frame's

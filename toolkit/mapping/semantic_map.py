@@ -210,6 +210,10 @@ class SemanticMap:
         w = np.exp(lw - lw.max())
         return w / w.sum()
 
+    def pose_nodes(self) -> int:
+        """The most pose nodes any particle's graph holds now (at most about ``pose_window`` with one)."""
+        return max(len(p.layer.node_ids) for p in self.particles)
+
     def effective_sample_size(self) -> float:
         w = self.weights()
         return float(1.0 / np.sum(w * w))
