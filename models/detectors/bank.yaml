@@ -201,7 +201,7 @@ detectors:
   classes:
   - cone
   cost_s: 0.001938
-  threshold: 0.3
+  threshold: 0.45
   calibration:
     cone:
       a: 3.1469
