@@ -85,6 +85,7 @@ class TrainConfig:
         ("bottle", 3000, 0.3, 2.0, 8.0, 64, (("dr", True), ("mine", 0.25)),),
         ("bucket", 3000, 0.3, 2.0, 8.0, 64, (("dr", True), ("mine", 0.25)),),
         ("cone", 3000, 0.3, 2.0, 8.0, 64, (("dr", True), ("mine", 0.25)),),
+        ("book", 3000, 0.3, 2.0, 8.0, 64, (("dr", True), ("mine", 0.25)),),
         ("can", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("ball", "drill", "bottle", "mug"))),),
         ("banana", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("drill", "hammer", "apple")),
                                               ("small", True), ("width", 2.0)),),
