@@ -410,8 +410,11 @@ async function loadReview() {
   if (S.review) openReview(S.review.id);
   else $("review-detail").replaceChildren();
 }
+let reviewSeq = 0;  // only the newest openReview renders: a re-render under a click would swallow it
 async function openReview(id) {
+  const seq = ++reviewSeq;
   const r = await api("GET", "/api/examples/" + encodeURIComponent(id) + "/versions");
+  if (seq !== reviewSeq) return;
   if (!r.ok) return toast(r.data.error, true);
   const v = r.data;
   if (!v.example) { S.review = null; return; }
@@ -475,7 +478,7 @@ async function loadAgreement() {
   $("agree-table").replaceChildren(h("tr", {}, ...["layer", "examples", "exact match", "Cohen's kappa"].map((t) => h("th", { text: t }))),
     ...Object.entries(a.layers).map(([l, m]) => h("tr", { "data-layer": l }, h("td", { text: l }), h("td", { text: String(m.examples) }),
       h("td", { text: m.exact_match === null ? "-" : (100 * m.exact_match).toFixed(1) + "%" }), h("td", { text: m.kappa === null ? "-" : m.kappa.toFixed(3) }))));
-  $("agree-items").replaceChildren(...a.items.map((it) => h("li", {}, h("button", { type: "button", class: "item", on: { click: () => { show("review"); openReview(it.id); } } },
+  $("agree-items").replaceChildren(...a.items.map((it) => h("li", {}, h("button", { type: "button", class: "item", on: { click: () => { S.review = { id: it.id }; show("review"); } } },
     h("code", { text: it.id }), " " + it.annotators.join(" / ") + " ", h("span", { class: it.same ? "good" : "bad", text: it.same ? "agree" : "differ" })))));
 }
 async function pollRetrain() {
