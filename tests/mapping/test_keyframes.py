@@ -16,12 +16,18 @@ def test_store_is_bounded_and_spans_the_run():
     assert np.all(np.diff(kept) == st.stride)
 
 
-def test_images_round_trip_exactly():
-    st = KeyframeStore(stride=1, capacity=4)
-    rng = np.random.default_rng(0)
+
+def random_image_frame(seed: int):
+    """A frame at the origin with random RGB and depth (a round trip must keep every pixel)."""
+    rng = np.random.default_rng(seed)
     f = make_frame(0, 0, 0, 0, depth=rng.uniform(0.3, 4.0, (240, 320)).astype(np.float32))
     object.__setattr__(f, "rgb_source", rng.integers(0, 255, (240, 320, 3), dtype=np.uint8))
     f.__dict__.pop("rgb", None)
+    return f
+
+def test_images_round_trip_exactly():
+    st = KeyframeStore(stride=1, capacity=4)
+    f = random_image_frame(0)
     st.offer(f, f.base_pose, frozenset({"box"}))
     g = next(iter(st)).frame()
     assert np.array_equal(g.rgb, f.rgb)
@@ -66,10 +72,7 @@ def test_reanalysis_maps_new_classes_from_past_frames_and_is_timed():
 
 def test_the_newest_keyframe_waits_raw_until_compressed_and_reads_the_same_either_way():
     st = KeyframeStore(stride=1, capacity=4)
-    rng = np.random.default_rng(1)
-    f = make_frame(0, 0, 0, 0, depth=rng.uniform(0.3, 4.0, (240, 320)).astype(np.float32))
-    object.__setattr__(f, "rgb_source", rng.integers(0, 255, (240, 320, 3), dtype=np.uint8))
-    f.__dict__.pop("rgb", None)
+    f = random_image_frame(1)
     st.offer(f, f.base_pose, frozenset())
     kf = next(iter(st))
     assert kf.raw and st.nbytes == 320 * 240 * 5  # rgb8 and uint16 millimetres, not yet PNG
