@@ -85,6 +85,7 @@ class FakeMap:
         self.annotations = []
         self.reanalyzed = []
         self.given_up = []
+        self.structure_notes = 0
         self.pose = Transform()
 
     def predict(self, odom_pose, stamp_ns):
@@ -105,6 +106,9 @@ class FakeMap:
     def give_up(self, xy, radius=0.6):
         self.given_up.append((tuple(xy), radius))
         return 0
+
+    def note_structure(self, walls, bounds, resolution):
+        self.structure_notes += 1
 
     def effective_sample_size(self):
         return 2.0

@@ -35,6 +35,10 @@ class MapConfig:
     # ... for points in a container's slot: its walls stand right in front of them, so a wall a few
     # centimetres nearer than the point already hides it (the floor behind the front wall is not seen)
     slot_occlusion_tolerance: float = 0.03
+    # slot misses saturate per bearing (mapping/sectors.py): this many sectors around a container, each worth at
+    # most ``sector_looks`` confident looks (log(1 - p_detect) each); 0 sectors: every frame a separate look
+    view_sectors: int = 8
+    sector_looks: float = 1.0
     refute_threshold: float = 0.05  # drop a hypothesis once the chance it escaped detection is below this
     # existence of seen objects: log-odds from calibrated detections (+) and visible misses (-)
     exist_threshold: float = 0.5  # a landmark is a seen object of the worlds while P(real) is at least this
@@ -70,6 +74,8 @@ class MapConfig:
     keyframe_capacity: int = 200
 
     def __post_init__(self) -> None:
+        if not (0 <= self.view_sectors <= 64) or self.sector_looks <= 0:
+            raise ConfigError(f"map config: view_sectors must be in 0..64 and sector_looks positive, got {self.view_sectors}, {self.sector_looks}")
         if not (1 <= self.particles <= 10000):
             raise ConfigError(f"map config: particles must be in 1..10000, got {self.particles}")
         if not (0.0 < self.resample_threshold <= 1.0):

@@ -98,8 +98,8 @@ def ensure(p: Particle, annotations, grid: ExploredGrid, cfg: MapConfig, rng: np
 
 def _free_position(p: Particle, grid: ExploredGrid, rng, cls: int, cfg: MapConfig) -> Predicted:
     avoid = p.layer.mean[:, :2] if p.layer.size else None
-    xy = grid.sample_unexplored(rng, avoid)
     size = BY_NAME[CLASS_NAMES[cls]].size
+    xy = grid.sample_unexplored(rng, avoid, footprint=min(size[:2]) / 2)
     mean = np.array([xy[0], xy[1], size[2] / 2])
     cov = np.diag([cfg.hypothesis_sigma_xy**2, cfg.hypothesis_sigma_xy**2, cfg.hypothesis_sigma_z**2])
     return Predicted(p.new_id(), cls, mean, cov)
@@ -153,7 +153,10 @@ def _sample(p: Particle, ann: Annotation, grid: ExploredGrid, cfg: MapConfig, rn
     size = BY_NAME[ann.subject].size
     mean = slot_position(pm, pe, rel, size, offset)
     cov = pc + np.diag([cfg.slot_sigma_xy**2, cfg.slot_sigma_xy**2, 0.05**2])
-    p.predicted.append(Predicted(p.new_id(), s, mean, cov, parent, rel, offset, 0.0, str(ann)))
+    q = Predicted(p.new_id(), s, mean, cov, parent, rel, offset, 0.0, str(ann))
+    if slot_rel and cfg.view_sectors and parent[0] == Parent.LANDMARK:
+        q.sector_miss = lay.slot_sector[int(parent[1]), s].copy()  # bearings the slot was already missed from stay spent
+    p.predicted.append(q)
 
 
 def check_annotation(ann: Annotation) -> str | None:

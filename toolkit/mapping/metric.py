@@ -102,6 +102,8 @@ class MetricLayer:
         self.extent = np.zeros((0, 3))
         self.n_obs = np.zeros(0, dtype=int)
         self.slot_logmiss = np.zeros((0, NUM_CLASSES))  # log P(an object in its slot escaped detection)
+        # ... its frames' misses per bearing sector (mapping/sectors.py), each floored at a few looks' worth
+        self.slot_sector = np.zeros((0, NUM_CLASSES, max(cfg.view_sectors, 1)))
         self.exist = np.zeros(0)  # log-odds that each landmark is a real object (detections vs misses)
         self.version = 0
         self.updates = 0  # iSAM2 updates applied (for benchmarks)
@@ -120,7 +122,7 @@ class MetricLayer:
         new.live = self.live
         new.live_odom = self.live_odom
         new.last_est = self.last_est.copy()
-        for name in ("mean", "cov", "alpha", "extent", "n_obs", "slot_logmiss", "exist"):
+        for name in ("mean", "cov", "alpha", "extent", "n_obs", "slot_logmiss", "slot_sector", "exist"):
             setattr(new, name, getattr(self, name).copy())
         new.version = self.version
         new.updates = 0
@@ -340,6 +342,7 @@ class MetricLayer:
         self.extent = np.vstack([self.extent, fo.extent[k : k + 1]])
         self.n_obs = np.append(self.n_obs, 0)
         self.slot_logmiss = np.vstack([self.slot_logmiss, np.zeros((1, NUM_CLASSES))])
+        self.slot_sector = np.concatenate([self.slot_sector, np.zeros((1,) + self.slot_sector.shape[1:])])
         self.exist = np.append(self.exist, np.clip(logit(fo.p_true[k]), -self.cfg.exist_clamp, self.cfg.exist_clamp))
         return j
 

@@ -27,6 +27,7 @@ class Predicted:
     logmiss: float = 0.0  # accumulated log P(escaped detection) from negative evidence
     annotation: str = ""
     spread: np.ndarray | None = None  # (2,) xy extent of the parent's slot it may be anywhere in
+    sector_miss: np.ndarray | None = None  # in a seen container's slot: its misses per bearing (mapping/sectors.py)
 
     @property
     def class_name(self) -> str:
@@ -38,7 +39,8 @@ class Predicted:
 
     def copy(self) -> "Predicted":
         return Predicted(self.id, self.cls, self.mean.copy(), self.cov.copy(), self.parent, self.relation, self.offset.copy(),
-                         self.logmiss, self.annotation, None if self.spread is None else self.spread.copy())
+                         self.logmiss, self.annotation, None if self.spread is None else self.spread.copy(),
+                         None if self.sector_miss is None else self.sector_miss.copy())
 
 
 class Particle:

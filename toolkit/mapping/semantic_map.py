@@ -25,8 +25,9 @@ from .keyframes import KeyframeStore
 from .keys import Assoc, Parent
 from .metric import FrameObservations, MetricLayer
 from .particle import Particle, slot_points
+from .sectors import capped_add, sector_of
 from .streams import SequentialStreams, Streams
-from .visibility import ExploredGrid, View
+from .visibility import ExploredGrid, Structure, View
 
 _LOG2PI = math.log(2 * math.pi)
 GIVE_UP_SLOT_LOGMISS = math.log(0.2)  # a container given up on keeps a fifth of its weight per give-up
@@ -159,6 +160,11 @@ class SemanticMap:
         self.grid.mark_disc(xy, radius)
         self._ensure_annotations()
         return done
+
+    def note_structure(self, walls: np.ndarray, bounds: Sequence[float], resolution: float) -> None:
+        """The lidar grid's occupied cells (``OccupancyGrid.walls``): walls and cabinets leave the prior over
+        unexplored space, and new objects are hypothesized clear of them (``visibility.Structure``)."""
+        self.grid.note_structure(Structure(walls, bounds, resolution))
 
     def clear_annotations(self) -> None:
         """Forget language hypotheses (a new task); seen objects stay."""
@@ -449,6 +455,11 @@ class SemanticMap:
                     q.parent = (Parent.LANDMARK, j)
             p.predicted = [q for q in p.predicted if q.id != pid]
 
+    @property
+    def _sector_cap(self) -> float:
+        """The most miss evidence one bearing sector gives: ``sector_looks`` confident looks."""
+        return self.config.sector_looks * math.log1p(-self.config.p_detect)
+
     def _expected_log_miss(self, vis: np.ndarray) -> np.ndarray:
         return np.log1p(-self.config.p_detect * vis)
 
@@ -494,6 +505,11 @@ class SemanticMap:
                 if len(col):
                     d = np.abs(fo.z_map[k, :2][None] - pts[rows, :2])
                     upd[np.all(d <= ext[:, :2] / 2, axis=1), col[0]] = 0.0
+            if self.config.view_sectors:
+                sec = sector_of(view.cam_pos[:2], pts[rows, :2], self.config.view_sectors)
+                ri, ci = np.ix_(rows, mapped_idx)
+                si = sec[:, None]
+                lay.slot_sector[ri, ci, si], upd = capped_add(lay.slot_sector[ri, ci, si], upd, self._sector_cap)
             lay.slot_logmiss[np.ix_(rows, mapped_idx)] += upd
 
     def _hypothesis_negative_evidence(self, fo, view: View, mapped_idx, infos: list[dict]) -> None:
@@ -528,6 +544,12 @@ class SemanticMap:
         vis = view.visibility(grid.reshape(-1, 3), np.repeat(half, grid.shape[1]),
                               tolerance=np.repeat(tol, grid.shape[1])).reshape(len(preds), -1).mean(axis=1)
         miss = self._expected_log_miss(vis)
+        if cfg.view_sectors:  # a hypothesis in a seen container: its misses saturate per bearing as the slot's do
+            for k, q in enumerate(preds):
+                if q.sector_miss is not None and miss[k] < 0:
+                    sec = int(sector_of(view.cam_pos[:2], pts[k : k + 1, :2], cfg.view_sectors)[0])
+                    q.sector_miss[sec], d = capped_add(q.sector_miss[sec], miss[k], self._sector_cap)
+                    miss[k] = float(d)
         thr = math.log(self.config.refute_threshold)
         refuted = []
         for i, q, m in zip(owners, preds, miss):

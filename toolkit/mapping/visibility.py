@@ -89,6 +89,8 @@ class ExploredGrid:
         gx, gy = np.meshgrid(xs, ys, indexing="ij")
         self.centres = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, cfg.probe_height)])
         self.observed = np.zeros(gx.size, dtype=bool)
+        self.structure: Structure | None = None
+        self._room: np.ndarray | None = None  # metres from each cell centre to the structure
 
     def copy(self) -> "ExploredGrid":
         g = ExploredGrid.__new__(ExploredGrid)
@@ -113,22 +115,82 @@ class ExploredGrid:
         self.observed[cells] = True
         return new
 
-    def unexplored_fraction(self) -> float:
-        return float(1.0 - self.observed.mean())
+    def note_structure(self, structure: Structure) -> None:
+        """The lidar's walls and cabinets (``Structure``): no unseen object stands inside them, and the
+        camera never sees into them, so their cells leave the prior over unexplored space."""
+        self.structure = structure
+        self._room = structure.clearance_at(self.centres[:, :2])
 
-    def sample_unexplored(self, rng: np.random.Generator, avoid: np.ndarray | None = None, clearance: float = 0.4) -> np.ndarray:
-        """A point (x, y) drawn uniformly over unexplored cells, away from ``avoid`` (N, 2) centres.
+    def _open(self) -> np.ndarray:
+        room = self._room
+        return np.ones(len(self.observed), dtype=bool) if room is None else room >= OPEN_CLEARANCE_M
+
+    def unexplored_fraction(self) -> float:
+        """The unexplored share of the cells an object could stand in (structure left out)."""
+        open_ = self._open()
+        if not open_.any():
+            return float(1.0 - self.observed.mean())
+        return float(np.count_nonzero(open_ & ~self.observed) / np.count_nonzero(open_))
+
+    def sample_unexplored(self, rng: np.random.Generator, avoid: np.ndarray | None = None, clearance: float = 0.4,
+                          footprint: float = 0.0) -> np.ndarray:
+        """A point (x, y) drawn uniformly over unexplored cells, away from ``avoid`` (N, 2) centres and,
+        where the lidar's structure is known, at least ``footprint`` (the object's half width) from it.
 
         The documented prior for new hypothesized objects; when everything is explored it falls back
         to the whole bounds (language insists the object exists, so it is somewhere).
         """
-        cand = np.nonzero(~self.observed)[0]
+        room = self._room
+        free = ~self.observed
+        if room is not None:
+            free &= room >= max(footprint, OPEN_CLEARANCE_M)
+        cand = np.nonzero(free)[0]
+        if not len(cand):
+            cand = np.nonzero(~self.observed)[0]
         if not len(cand):
             cand = np.arange(len(self.observed))
         res = self.cfg.grid_resolution
+        structure = self.structure
         for _ in range(8):
             c = self.centres[cand[rng.integers(len(cand))], :2]
             p = c + rng.uniform(-res / 2, res / 2, size=2)
+            if structure is not None and footprint > 0 and structure.clearance_at(p[None])[0] < footprint:
+                continue
             if avoid is None or not len(avoid) or np.min(np.linalg.norm(avoid - p, axis=1)) >= clearance:
                 return p
         return p
+
+
+OPEN_CLEARANCE_M = 0.1  # a cell centre nearer the structure than this is part of it (lidar cells are ~0.1 m)
+STRUCTURE_MIN_EXTENT_M = 1.2  # occupied lidar blobs longer than this are walls or cabinets, not containers
+
+
+class Structure:
+    """Walls and cabinets from the lidar grid (``OccupancyGrid.walls``): occupied blobs larger than any
+    container, with what they enclose (a cabinet's inside, seen from around it), as a distance field."""
+
+    def __init__(self, walls: np.ndarray, bounds, resolution: float) -> None:
+        from scipy import ndimage
+
+        self.bounds = tuple(float(b) for b in bounds)
+        self.resolution = float(resolution)
+        labels, n = ndimage.label(walls, structure=np.ones((3, 3), dtype=bool))
+        keep = np.zeros(walls.shape, dtype=bool)
+        for k, sl in enumerate(ndimage.find_objects(labels), start=1):
+            if sl is None:
+                continue
+            extent = max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * self.resolution
+            if extent >= STRUCTURE_MIN_EXTENT_M:
+                keep[sl] |= labels[sl] == k
+        keep = ndimage.binary_fill_holes(ndimage.binary_closing(keep, iterations=1) | keep)
+        self.mask = keep
+        self.distance: np.ndarray = (np.asarray(ndimage.distance_transform_edt(~keep)) * self.resolution if keep.any()
+                                     else np.full(walls.shape, np.inf))
+
+    def clearance_at(self, xy: np.ndarray) -> np.ndarray:
+        """Metres from each (N, 2) point to the nearest structure (0 inside it)."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        h, w = int(self.distance.shape[0]), int(self.distance.shape[1])
+        c = np.clip(((xy[:, 0] - self.bounds[0]) / self.resolution).astype(np.int64), 0, w - 1)
+        r = np.clip(((xy[:, 1] - self.bounds[1]) / self.resolution).astype(np.int64), 0, h - 1)
+        return self.distance[r, c]

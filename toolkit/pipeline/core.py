@@ -213,6 +213,8 @@ class Pipeline:
         scan = frame.scan
         if scan is not None:
             run("occupancy", lambda: self.grid.update_scan(scan, robot))
+            # walls and cabinets the lidar found: the map hypothesizes unseen objects clear of them
+            self.map.note_structure(self.grid.walls(), self.grid.bounds, self.grid.resolution)
         if self.config.depth_obstacles and frame.depth_source is not None:  # the camera's layer, whatever detectors run
             camera = robot @ frame.base_pose.inverse() @ frame.camera_pose
             pts = run("obstacles", lambda: depth_points(frame.depth, frame.intrinsics, camera))
