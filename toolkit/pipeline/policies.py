@@ -11,9 +11,11 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import numpy as np
+
 from ..messages import WorldHypothesis, WorldObject
 from ..planning.astar import path_distances
-from ..planning.executive import planning_mask
+from ..planning.executive import HALF_WIDTH_M, planning_mask
 from ..planning.goals import ViewGeometry, goal_near
 from ..planning.grid import OccupancyGrid
 from ..planning.policy import Candidate, Commitment, aggregate, choose, choose_committed
@@ -49,15 +51,36 @@ class GoalPolicy:
         start = self.grid.to_cell(*rxy)
         reach = path_distances(blocked, start)
         res = self.grid.resolution
+        squeeze: list[tuple[np.ndarray, np.ndarray]] = []  # (mask, path lengths) at the body's half width, made when first needed
+
+        def squeezed() -> tuple[np.ndarray, np.ndarray]:
+            if not squeeze:
+                tight = planning_mask(self.grid, seen, self.bumps, radius_m=HALF_WIDTH_M, free_at=rxy)
+                squeeze.append((tight, path_distances(tight, start)))
+            return squeeze[0]
+
+        def reachable(goal: tuple[float, float, float], lengths: np.ndarray) -> bool:
+            return self.grid.contains(goal[0], goal[1]) and lengths[self.grid.to_cell(goal[0], goal[1])] >= 0
 
         def goal_of(o: WorldObject) -> tuple[float, float, float]:
             keep = self.commitment.goal_for(o) if self.commitment is not None else None
-            return goal_near(o, rxy, self.grid, view=self.view, avoid=self._tried(o), blocked=blocked, reach=reach,
+            goal = goal_near(o, rxy, self.grid, view=self.view, avoid=self._tried(o), blocked=blocked, reach=reach,
                              keep=keep)
+            if not reachable(goal, reach):
+                # no stand-off reachable at the full margin (a doorway narrowed by a drifting wall): the
+                # executive squeezes through at the body's half width, so the goals may be chosen there too
+                tight, lengths = squeezed()
+                alt = goal_near(o, rxy, self.grid, view=self.view, avoid=self._tried(o), blocked=tight, reach=lengths,
+                                keep=keep)
+                if reachable(alt, lengths):
+                    return alt
+            return goal
 
         def distance(goal: tuple[float, float, float]) -> float:
             cell = self.grid.to_cell(goal[0], goal[1])
             steps = reach[cell] if self.grid.contains(goal[0], goal[1]) else -1
+            if steps < 0 and squeeze and self.grid.contains(goal[0], goal[1]):
+                steps = squeeze[0][1][cell]
             return steps * res if steps >= 0 else UNREACHABLE_FACTOR * math.dist(rxy, goal[:2])
 
         if self.commitment is not None:
