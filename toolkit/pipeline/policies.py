@@ -53,34 +53,38 @@ class GoalPolicy:
         res = self.grid.resolution
         squeeze: list[tuple[np.ndarray, np.ndarray]] = []  # (mask, path lengths) at the body's half width, made when first needed
 
-        def squeezed() -> tuple[np.ndarray, np.ndarray]:
-            if not squeeze:
-                tight = planning_mask(self.grid, seen, self.bumps, radius_m=HALF_WIDTH_M, free_at=rxy)
+        def squeezed(k: int) -> tuple[np.ndarray, np.ndarray]:
+            """k = 0: the body's half width; 1: also without the bump marks (the executive forgets them when
+            they block every path, and a bump in a doorway after a collision with its frame would shut it)."""
+            while len(squeeze) <= k:
+                tight = planning_mask(self.grid, seen, self.bumps if not squeeze else (), radius_m=HALF_WIDTH_M, free_at=rxy)
                 squeeze.append((tight, path_distances(tight, start)))
-            return squeeze[0]
-
-        def reachable(goal: tuple[float, float, float], lengths: np.ndarray) -> bool:
-            return self.grid.contains(goal[0], goal[1]) and lengths[self.grid.to_cell(goal[0], goal[1])] >= 0
+            return squeeze[k]
 
         def goal_of(o: WorldObject) -> tuple[float, float, float]:
             keep = self.commitment.goal_for(o) if self.commitment is not None else None
-            goal = goal_near(o, rxy, self.grid, view=self.view, avoid=self._tried(o), blocked=blocked, reach=reach,
-                             keep=keep)
-            if not reachable(goal, reach):
-                # no stand-off reachable at the full margin (a doorway narrowed by a drifting wall): the
-                # executive squeezes through at the body's half width, so the goals may be chosen there too
-                tight, lengths = squeezed()
-                alt = goal_near(o, rxy, self.grid, view=self.view, avoid=self._tried(o), blocked=tight, reach=lengths,
-                                keep=keep)
-                if reachable(alt, lengths):
-                    return alt
+            tried = self._tried(o)
+            goal = goal_near(o, rxy, self.grid, view=self.view, avoid=tried, blocked=blocked, reach=reach, keep=keep,
+                             sight_only=True)
+            for k in (0, 1):
+                if goal is not None:
+                    break
+                # no reachable stand-off sees the target at the full margin (a doorway narrowed by a
+                # drifting wall): the executive squeezes through at the body's half width, so a spot with a
+                # clear view may be chosen there before one that looks at the target through a wall
+                tight, lengths = squeezed(k)
+                goal = goal_near(o, rxy, self.grid, view=self.view, avoid=tried, blocked=tight, reach=lengths, keep=keep,
+                                 sight_only=True)
+            if goal is None:
+                goal = goal_near(o, rxy, self.grid, view=self.view, avoid=tried, blocked=blocked, reach=reach, keep=keep)
+            assert goal is not None  # without sight_only there is always a spot
             return goal
 
         def distance(goal: tuple[float, float, float]) -> float:
             cell = self.grid.to_cell(goal[0], goal[1])
             steps = reach[cell] if self.grid.contains(goal[0], goal[1]) else -1
-            if steps < 0 and squeeze and self.grid.contains(goal[0], goal[1]):
-                steps = squeeze[0][1][cell]
+            if steps < 0 and self.grid.contains(goal[0], goal[1]):  # a goal the squeeze reaches: its path there
+                steps = next((int(lengths[cell]) for _, lengths in squeeze if lengths[cell] >= 0), -1)
             return steps * res if steps >= 0 else UNREACHABLE_FACTOR * math.dist(rxy, goal[:2])
 
         if self.commitment is not None:

@@ -63,7 +63,7 @@ def goal_radius(target: WorldObject, view: ViewGeometry) -> float:
 def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: OccupancyGrid | None = None, *,
               view: ViewGeometry = ViewGeometry(), avoid: Sequence[tuple[float, float]] = (),
               blocked: np.ndarray | None = None, reach: np.ndarray | None = None,
-              keep: tuple[float, float] | None = None) -> tuple[float, float, float]:
+              keep: tuple[float, float] | None = None, sight_only: bool = False) -> tuple[float, float, float] | None:
     """(x, y, yaw) next to ``target``: free in ``grid`` if given, nearest to the robot, facing the target.
 
     With ``blocked`` (the planner's obstacle mask over ``grid``) spots are checked against it instead of
@@ -72,7 +72,8 @@ def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: Occupanc
     Spots within ``AVOID_RADIUS_M`` of ``avoid`` (viewpoints already tried for this place) are skipped
     while others remain, so a hypothesis the camera could not check from one side is seen from another.
     ``keep`` (the goal chosen for this target before) wins while it is still a free, reachable stand-off
-    whose path is within ``KEEP_RATIO`` x + ``KEEP_SLACK_M`` of the nearest spot's.
+    whose path is within ``KEEP_RATIO`` x + ``KEEP_SLACK_M`` of the nearest spot's. ``sight_only``: only
+    spots with a clear line of sight count, and None is returned when there is none.
     """
     tx, ty = float(target.position[0]), float(target.position[1])
     rad = goal_radius(target, view)
@@ -81,7 +82,8 @@ def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: Occupanc
     walls = grid.walls() if grid is not None else None
     has_walls = walls is not None and bool(walls.any())
     best = None
-    for scale, sight in ((sc, s) for s in ((True, False) if has_walls else (False,)) for sc in (1.0, 1.2, 1.45)):
+    passes = (True,) if sight_only and has_walls else (True, False) if has_walls else (False,)
+    for scale, sight in ((sc, s) for s in passes for sc in (1.0, 1.2, 1.45)):
         if best is not None:
             break
         for k in range(CANDIDATES):
@@ -107,6 +109,8 @@ def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: Occupanc
                 continue
             if best is None or d < best[0] - 1e-9:
                 best = (d, gx, gy)
+    if best is None and sight_only:
+        return None
     if best is None:  # nothing free around it (grid still empty near it): the side facing the robot
         gx, gy = tx + rad * math.cos(toward), ty + rad * math.sin(toward)
     else:
