@@ -118,3 +118,39 @@ def test_drop_policy_counts_missing_partners(tmp_path, monkeypatch):
     assert not (tmp_path / "ds3").exists()
     s = ingest([p], tmp_path / "ds3", synth.opts(policy=tight, allow_empty=True))  # ...unless asked for
     assert s.frames == 0 and s.dropped["odom_skew"] == 20
+
+
+def test_sample_at_one_time_is_bit_identical_to_the_vectorized_path():
+    """The one-time fast path (Python floats, the live frame assembly's case) gives the same bits as
+    the numpy path, which a query of two times takes: poses of any scale, near-linear and wide slerps
+    (the latter left to numpy), times inside, before and after the samples, and one-sample series."""
+    rng = np.random.default_rng(7)
+    fast = 0
+    for k in range(3000):
+        n = int(rng.integers(1, 5))
+        stamps = np.sort(rng.choice(10**9, size=n, replace=False)).astype(np.int64)
+        poses = rng.normal(size=(n, 7)) * rng.uniform(0.01, 50.0)
+        if k % 2:  # small rotations between samples: the near-linear slerp the fast path takes
+            poses[:, 3:] = poses[0, 3:] + rng.normal(size=(n, 4)) * 1e-3
+        t = int(rng.integers(-10**8, 11 * 10**8))
+        for interp in (True, False):
+            one, sk1 = sample(stamps, poses, np.array([t], np.int64), interp)
+            both, sk2 = sample(stamps, poses, np.array([t, t], np.int64), interp)
+            assert one.shape == (1, 7) and one.dtype == np.float64 and sk1.dtype == np.int64
+            assert one[0].tobytes() == both[0].tobytes() and sk1[0] == sk2[0], (k, interp)
+        fast += n > 1
+    assert fast > 1000
+
+
+def test_tf_buffer_from_edges_looks_up_as_the_constructor_does():
+    rng = np.random.default_rng(3)
+    st = np.array([100, 200], np.int64)
+    moving = rng.normal(size=(2, 7))
+    fixed = rng.normal(size=(1, 7))
+    built = TfBuffer(["odom", "odom", "cam"], ["map", "map", "odom"], np.array([100, 200, 0], np.int64),
+                     np.vstack([moving, fixed]), np.array([False, False, True]))
+    given = TfBuffer.from_edges({"odom": ("map", False, st, moving), "cam": ("odom", True, np.zeros(1, np.int64), fixed)})
+    for t in (50, 150, 250):
+        tt = np.array([t], np.int64)
+        a, b = built.lookup("map", "cam", tt), given.lookup("map", "cam", tt)
+        assert a[0].tobytes() == b[0].tobytes() and a[1].tolist() == b[1].tolist()

@@ -241,3 +241,63 @@ def test_a_new_command_goes_out_at_once_with_its_latency_and_within_the_limits(m
     assert gate.set(0.5, 0.0) is None and sent[-1][1:] == (0.0, 0.0)  # the e-stop zeroes it, no ramp
     gate.stop()
     assert gate.set(0.5, 0.0) is None and sent[-1][1:] == (0.0, 0.0)  # stopped: nothing but the final zeros
+
+
+def test_live_decode_is_the_ingest_decode_with_the_pixels_viewing_the_received_bytes():
+    """One decoding path: ``Codec.decode`` is the typestore's CDR deserializer, as the ingest runs it
+    (on the bytes as they are), fed a view of the received bytes, so an image's pixels are a numpy
+    view of that buffer, not a copy; a truncated or damaged message is still refused."""
+    from toolkit.ingest.convert import camera_info_row, image_job, odometry_row, tf_rows
+
+    c, M = Codec(), Codec().msgs
+    rng = np.random.default_rng(5)
+    rgb = rng.integers(0, 255, (240, 320, 3), dtype=np.uint8)
+    depth = rng.integers(0, 9000, (240, 320), dtype=np.uint16)
+    base = Transform.from_xy_yaw(1.0, -2.0, 0.3)
+    msgs = {"rgb": (M.image(T0, cam.OPTICAL_FRAME, rgb, "rgb8", TOPIC_RGB), IMAGE),
+            "depth": (M.image(T0, cam.OPTICAL_FRAME, depth, "16UC1", TOPIC_DEPTH), IMAGE),
+            "tf": (M.tf([(T0, "map", "odom", Transform()), (T0, "odom", "base_link", base)]), TF),
+            "odom": (M.odometry(T0, base, 0.2, 0.1), ODOMETRY),
+            "info": (M.camera_info(T0, cam.OPTICAL_FRAME, cam.default_intrinsics(320, 240)), CAMERA_INFO)}
+    for name, (msg, typ) in msgs.items():
+        data = c.encode(msg, typ)
+        live, ingest = c.decode(data, typ), c.ts.deserialize_cdr(data, typ)
+        if typ == IMAGE:
+            a, b = image_job(live, name), image_job(ingest, name)
+            assert np.array_equal(np.asarray(a.pop("data")), np.asarray(b.pop("data"))) and a == b
+            assert np.shares_memory(live.data, np.frombuffer(data, np.uint8))  # zero-copy: the received buffer
+        elif typ == TF:
+            assert tf_rows(live, False) == tf_rows(ingest, False)
+        elif typ == ODOMETRY:
+            assert odometry_row(live) == odometry_row(ingest)
+        else:
+            assert camera_info_row(live) == camera_info_row(ingest)
+        for cut in (len(data) // 2, len(data) - 9):  # truncated: refused, as the ingest refuses it
+            with pytest.raises(Undecodable) as e:
+                c.decode(data[:cut], typ)
+            assert e.value.reason == "corrupt_cdr"
+            with pytest.raises(Exception):
+                c.ts.deserialize_cdr(data[:cut], typ)
+
+
+def test_the_frame_tf_tree_is_the_constructors_tree():
+    """``Latest._tf_buffer`` hands ``TfBuffer`` its edges as they are kept; every lookup gives the bits
+    the constructor's buffer (the ingest's way, from rows) gives, static edges changing included."""
+    c, M = Codec(), Codec().msgs
+    L = Latest(c)
+    rng = np.random.default_rng(8)
+    rgb = np.zeros((24, 32, 3), np.uint8)
+    depth = np.full((24, 32), 1000, np.uint16)
+    for k in range(6):
+        _feed_frame(L, c, T0 + k * 20 * MS, Transform.from_xy_yaw(*rng.normal(size=3)), rgb, depth)
+        if k == 3:  # a new static chain: the cached static edges must follow it
+            L.on_message(TOPIC_TF_STATIC, c.encode(M.tf([(T0, "base_link", "laser", Transform.from_xy_yaw(0.3, 0.0, 0.1))]), TF))
+    for t in (T0 + 7 * MS, T0 + 61 * MS, T0 + 100 * MS, T0 + 130 * MS):
+        fast, rows = L._tf_buffer(t), L._tf_buffer_rows(t)
+        assert fast.edges.keys() == rows.edges.keys()
+        tt = np.array([t], np.int64)
+        for frame in (cam.OPTICAL_FRAME, "base_link", "laser"):
+            a, b = fast.lookup(fast.root_of(frame), frame, tt), rows.lookup(rows.root_of(frame), frame, tt)
+            assert a[0].tobytes() == b[0].tobytes() and a[1].tolist() == b[1].tolist(), (t, frame)
+    f = L.take()
+    assert f is not None and f.stamp_ns == T0 + 100 * MS

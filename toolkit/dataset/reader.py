@@ -110,7 +110,10 @@ def decode_depth(rec: dict[str, Any]) -> np.ndarray:
         if enc == "32FC1":
             d = buf[:, : w * 4].copy().view("<f4").reshape(h, w)
             return np.nan_to_num(d, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
-        return (buf[:, : w * 2].copy().view("<u2").reshape(h, w).astype(np.float32) * scale).astype(np.float32)
+        # one conversion and one in-place scaling (float32 times the scale as float32, as ``* scale`` does)
+        d = buf[:, : w * 2].view("<u2").reshape(h, w).astype(np.float32)
+        d *= scale
+        return d
     img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
     if img is None:
         raise DatasetError(f"a {fmt} depth image cannot be decoded")

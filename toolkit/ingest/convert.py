@@ -7,6 +7,7 @@ height x step (or whose step is shorter than width x bytes per pixel) is malform
 from __future__ import annotations
 
 import json
+import math
 import struct
 from typing import Any
 
@@ -172,7 +173,7 @@ def tf_rows(msg: Any, is_static: bool) -> list[dict]:
     for ts in msg.transforms:
         tr, q = ts.transform.translation, ts.transform.rotation
         pose = [tr.x, tr.y, tr.z, q.x, q.y, q.z, q.w]
-        if not all(np.isfinite(pose)) or (q.x == q.y == q.z == q.w == 0):
+        if not all(math.isfinite(v) for v in pose) or (q.x == q.y == q.z == q.w == 0):
             raise Malformed("bad_transform", f"{ts.header.frame_id} -> {ts.child_frame_id}")
         rows.append({
             "header_stamp_ns": stamp_ns(ts.header),

@@ -6,6 +6,7 @@ so the images never have to be in memory. Poses are (N, 7) arrays: x, y, z, qx, 
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from dataclasses import asdict, dataclass
 
@@ -111,6 +112,39 @@ def slerp_v(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
     return normalize_q(w0[:, None] * q0 + w1[:, None] * q1)
 
 
+def _normalize1(q: list[float]) -> list[float]:
+    """``normalize_q`` of one quaternion in Python floats: the squares summed in numpy's order for a
+    4-element row (left to right), the correctly rounded sqrt and divisions, so the same bits."""
+    n = math.sqrt(((q[0] * q[0] + q[1] * q[1]) + q[2] * q[2]) + q[3] * q[3])
+    return [q[0] / n, q[1] / n, q[2] / n, q[3] / n]
+
+
+def _sample1(stamps: np.ndarray, poses: np.ndarray, t: int, interpolate: bool) -> tuple[np.ndarray, np.ndarray] | None:
+    """``sample`` at one time in Python floats (the live frame assembly samples one time per edge, where
+    numpy's per-call cost is nearly all of the work): the same operations in the same order, so the
+    same bits; None where the slerp is not the near-linear case (trigonometry is left to numpy)."""
+    n = len(stamps)
+    i1 = min(max(int(stamps.searchsorted(t, side="left")), 0), n - 1)
+    i0 = min(max(i1 - 1, 0), n - 1)
+    t0, t1 = int(stamps[i0]), int(stamps[i1])
+    skew = np.array([min(abs(t - t0), abs(t1 - t))], np.int64)
+    if not interpolate or n == 1:
+        near = i0 if abs(t - t0) <= abs(t1 - t) else i1
+        return poses[[near]].copy(), skew
+    span = float(t1 - t0)
+    a = min(max((t - t0) / span if span > 0 else 0.0, 0.0), 1.0)
+    p0, p1 = poses[i0].tolist(), poses[i1].tolist()
+    q0, q1 = _normalize1(p0[3:]), _normalize1(p1[3:])
+    d = ((q0[0] * q1[0] + q0[1] * q1[1]) + q0[2] * q1[2]) + q0[3] * q1[3]
+    if d < 0:
+        q1 = [-v for v in q1]
+    if not abs(d) > 0.9995:
+        return None
+    w0, w1 = 1.0 - a, a
+    q = _normalize1([w0 * q0[k] + w1 * q1[k] for k in range(4)])
+    return np.array([[p0[k] + a * (p1[k] - p0[k]) for k in range(3)] + q], np.float64), skew
+
+
 def sample(stamps: np.ndarray, poses: np.ndarray, t: np.ndarray, interpolate: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Poses at times ``t`` from sorted samples; returns (poses (N,7), skew_ns (N,)).
 
@@ -118,6 +152,10 @@ def sample(stamps: np.ndarray, poses: np.ndarray, t: np.ndarray, interpolate: bo
     nearer sample; outside the samples the nearest is held and the skew is the distance to it.
     """
     n = len(stamps)
+    if len(t) == 1 and n and poses.dtype == np.float64 and stamps.dtype == t.dtype == np.int64:
+        one = _sample1(stamps, poses, int(t[0]), interpolate)
+        if one is not None:
+            return one
     i1 = np.clip(np.searchsorted(stamps, t, side="left"), 0, n - 1)
     i0 = np.clip(i1 - 1, 0, n - 1)
     t0, t1 = stamps[i0], stamps[i1]
@@ -160,6 +198,15 @@ class TfBuffer:
                 keep = np.ones(len(st), bool)
                 keep[1:] = st[1:] != st[:-1]  # duplicated stamps: the first sample wins
                 self.edges[c] = (par, False, st[keep], ps[keep])
+
+    @classmethod
+    def from_edges(cls, edges: dict[str, tuple[str, bool, np.ndarray, np.ndarray]]) -> "TfBuffer":
+        """A buffer of edges already in the constructor's form: per child (parent, static, stamps, poses),
+        a static edge's one pose at stamp 0, a moving edge's stamps sorted and unique (the live frame
+        assembler keeps its samples so, and skips the constructor's grouping and sorting)."""
+        buf = cls.__new__(cls)
+        buf.edges, buf.conflicts = dict(edges), []
+        return buf
 
     def add_edge(self, parent: str, child: str, stamps: np.ndarray, poses: np.ndarray) -> bool:
         """Add a dynamic edge (odometry standing in for a missing odom -> base_link transform)."""

@@ -38,7 +38,9 @@ class Codec:
         if len(data) < 4 or bytes(data[:2]) not in _HEADERS:
             raise Undecodable("bad_header", f"{len(data)} bytes")
         try:
-            return self.ts.deserialize_cdr(data, msgtype)
+            # a memoryview: rosbags slices the payload past its header, and arrays (the images' pixels)
+            # come out as numpy views of the received bytes, not copies
+            return self.ts.deserialize_cdr(memoryview(data), msgtype)
         except Exception as e:  # noqa: BLE001  (rosbags raises several types for damaged bytes)
             raise Undecodable("corrupt_cdr", f"{msgtype}: {e}"[:200]) from None
 

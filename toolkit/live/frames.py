@@ -109,6 +109,7 @@ class Latest:
         self._rate_ref: tuple[int, float] | None = None
         self.tf: dict[str, tuple[str, Series]] = {}
         self.tf_static: dict[str, tuple[str, list[float]]] = {}
+        self._static_edges: dict | None = None  # tf_static as TfBuffer edges, until the next /tf_static
         self.odom = Series(TF_KEEP_NS, 250)
         self.scans: deque = deque(maxlen=8)
         self.depths: deque = deque(maxlen=6)
@@ -209,6 +210,7 @@ class Latest:
             for r in rows:
                 if r["is_static"]:
                     self.tf_static[r["child_frame_id"]] = (r["frame_id"], r["transform"])
+                    self._static_edges = None
                 elif self._fresh(r["header_stamp_ns"]):
                     par, buf = self.tf.setdefault(r["child_frame_id"], (r["frame_id"], Series(TF_KEEP_NS, 400)))
                     buf.append(r["header_stamp_ns"], r["transform"])  # a repeated stamp (camera and odometry ticks share some) is not kept
@@ -316,7 +318,23 @@ class Latest:
 
     def _tf_buffer(self, t: int) -> TfBuffer:
         """The TF tree at ``t``: the static edges and, of each moving edge, the two samples a lookup at
-        ``t`` interpolates between (``Series.window``: the same poses as the whole buffer gives)."""
+        ``t`` interpolates between (``Series.window``: the same poses as the whole buffer gives), in the
+        form ``TfBuffer``'s constructor would give them (``from_edges``: the series are sorted and
+        unique already, each child has one parent), the static ones built once per /tf_static."""
+        if not self.tf_static.keys() & self.tf.keys():
+            if self._static_edges is None:
+                self._static_edges = {c: (p, True, np.zeros(1, np.int64), np.array([pose], np.float64))
+                                      for c, (p, pose) in self.tf_static.items()}
+            edges = dict(self._static_edges)
+            for c, (p, series) in self.tf.items():
+                st, ps = series.window(t)
+                if st:
+                    edges[c] = (p, False, np.array(st, np.int64), np.array(ps, np.float64))
+            return TfBuffer.from_edges(edges)
+        return self._tf_buffer_rows(t)  # a frame that is both static and moving: the constructor settles which
+
+    def _tf_buffer_rows(self, t: int) -> TfBuffer:
+        """``_tf_buffer`` through ``TfBuffer``'s constructor, from rows as the ingest reads them."""
         rows: list[tuple[str, str, int, list[float], bool]] = [(c, p, 0, pose, True) for c, (p, pose) in self.tf_static.items()]
         for c, (p, series) in self.tf.items():
             st, ps = series.window(t)
