@@ -24,7 +24,7 @@
    Zenoh client; the RSS slope after both bounds were first reached, after the store's alone, and
    over the second half (target: flat), and the step and latency in the first and second half (a
    backlog would show as growing latency).
-Writes bench/results/live_latency.json. The bench runs about 4 minutes plus the soak.
+Writes bench/results/live_latency.json (``--out`` elsewhere). The bench runs about 4 minutes plus the soak.
 """
 
 from __future__ import annotations
@@ -300,9 +300,12 @@ def main(argv=None) -> int:
                     help="the soak's pose_window, small enough that the pose graphs fill it early in the soak (default 48)")
     ap.add_argument("--soak-only", action="store_true")
     ap.add_argument("--robot-nice", type=int, default=ROBOT_NICE, help=f"niceness of the robot process beside the pipeline (default {ROBOT_NICE})")
+    ap.add_argument("--out", type=Path, default=OUT,
+                    help="where the JSON goes (default bench/results/live_latency.json; a run on a loaded machine belongs elsewhere)")
     args = ap.parse_args(argv)
     doc: dict = {"command": "python -m bench.live_latency " + " ".join(argv if argv is not None else sys.argv[1:]),
                  "rate": args.rate, "camera_hz": args.camera_hz, "robot_nice": args.robot_nice,
+                 "load_average_1min_start": round(os.getloadavg()[0], 2),
                  "note": "measured on a shared 2-core machine"}
     t_start = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="aptk-bench-live-") as tmp:
@@ -344,6 +347,18 @@ def main(argv=None) -> int:
                 how = {True: "ok", False: "FAILED", None: "not finished in the run"}[r["task2_success"]]
                 took = "" if r["task2_time_s"] is None else f" in {r['task2_time_s']:.1f} s"
                 print(f"  {mode.upper()} second task: {how}{took}; {r['tasks_ended']} tasks ended", flush=True)
+            for mode, r in runs.items():
+                ct = r["cycle_timing"]
+                tail = ct.get("tail")
+                line = f"  {mode.upper()} step CPU (the process's) p50/p99 {_ms(ct.get('step_cpu_s_p50'))}/{_ms(ct.get('step_cpu_s_p99'))} ms"
+                if tail:
+                    sl, al = tail["slowest"], tail["all"]
+                    stages = sorted((k[6:-2] for k in sl if k.startswith("stage_")), key=lambda k: -sl[f"stage_{k}_s"])[:4]
+                    line += (f"; slowest {tail['cycles']} by latency, mean (all cycles): latency {_ms(sl['latency_s'])} ({_ms(al['latency_s'])}), "
+                             f"age {_ms(sl['age_s'])} ({_ms(al['age_s'])}), step wall {_ms(sl['step_s'])} ({_ms(al['step_s'])}), "
+                             f"step CPU {_ms(sl['step_cpu_s'])} ({_ms(al['step_cpu_s'])}); " +
+                             ", ".join(f"{k} {_ms(sl[f'stage_{k}_s'])} ({_ms(al[f'stage_{k}_s'])})" for k in stages))
+                print(line, flush=True)
             ap99 = runs["ap"]["latency_p99_s"]
             print(f"EP/AP p50 latency {runs['ep']['latency_p50_s'] / runs['ap']['latency_p50_s']:.2f}; AP p99 {_ms(ap99)} ms vs target "
                   f"{_ms(target)} ms (AP period + 30 ms): {'met' if ap99 <= target else 'NOT met'}; the live path's own part "
@@ -351,8 +366,9 @@ def main(argv=None) -> int:
         if args.soak > 0:
             doc["soak"] = soak(args, work)
     doc["bench_wall_s"] = round(time.monotonic() - t_start, 1)
-    write_json_atomic(OUT, doc)
-    print(f"wrote {OUT} ({doc['bench_wall_s']:.0f} s)")
+    doc["load_average_1min_end"] = round(os.getloadavg()[0], 2)
+    write_json_atomic(args.out, doc)
+    print(f"wrote {args.out} ({doc['bench_wall_s']:.0f} s; 1-minute load average at the end {doc['load_average_1min_end']})")
     return 0
 
 

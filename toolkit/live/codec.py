@@ -29,8 +29,10 @@ class Codec:
         self.ts = self.msgs.ts
         self.T = self.msgs.T
 
-    def encode(self, msg: Any, msgtype: str) -> bytes:
-        return self.msgs.serialize(msg, msgtype)
+    def encode(self, msg: Any, msgtype: str) -> bytearray:
+        """CDR of ``msg``: the serializer's own buffer, not a copy of it (a transport takes a bytearray
+        as it takes bytes; the 0.4 MB of an RGB-D frame is copied once less)."""
+        return self.ts.serialize_cdr(msg, msgtype).obj
 
     def decode(self, data: bytes, msgtype: str) -> Any:
         if msgtype not in self.ts.types:

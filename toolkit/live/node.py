@@ -73,6 +73,8 @@ class CycleTiming:
     decide_s: float
     in_node_s: float | None
     latency_s: float | None
+    step_cpu_s: float = 0.0  # this process's CPU time over the step (detector workers and transport threads included)
+    stages_s: tuple[tuple[str, float], ...] = ()  # the step's stages (``StepResult.timings_s``)
 
 
 class LiveError(AptkError):
@@ -112,6 +114,25 @@ class LiveResult:
     metrics: RunMetrics
     entry: dict[str, Any]
     interrupted: bool = False
+
+
+def tail_breakdown(cycles: list[CycleTiming], share: float = 0.1) -> dict[str, Any] | None:
+    """Where the slowest decisions' time went: the mean of each part (the frame's age, the step's wall
+    and CPU time, each stage) over the slowest ``share`` of the cycles by latency, beside the same over
+    all cycles; a step whose wall time is far above its CPU time waited for the cores, not for work."""
+    done = [c for c in cycles if c.latency_s is not None]
+    if len(done) < 10:
+        return None
+    slow = sorted(done, key=lambda c: c.latency_s)[-max(1, int(len(done) * share)):]
+
+    def means(cs: list[CycleTiming]) -> dict[str, float]:
+        m = {"latency_s": float(np.mean([c.latency_s for c in cs])), "age_s": float(np.mean([c.age_s or 0.0 for c in cs])),
+             "step_s": float(np.mean([c.step_s for c in cs])), "step_cpu_s": float(np.mean([c.step_cpu_s for c in cs]))}
+        for name in sorted({k for c in cs for k, _v in c.stages_s}):
+            m[f"stage_{name}_s"] = float(np.mean([dict(c.stages_s).get(name, 0.0) for c in cs]))
+        return m
+
+    return {"share": share, "cycles": len(slow), "slowest": means(slow), "all": means(done)}
 
 
 def _pct(values, q: float) -> float | None:
@@ -340,7 +361,9 @@ class PipelineNode:
 
     def _cycle(self, pipe: Pipeline, ex: Executive, task: TaskState, frame) -> str:
         """One perception cycle and its motion; returns "moving", "done" or "failed"."""
+        cpu0 = time.process_time()
         res = pipe.step(frame)
+        step_cpu = time.process_time() - cpu0
         self.metrics.on_step(res)
         task.record.cycles += 1
         self._last_res = res
@@ -363,7 +386,8 @@ class PipelineNode:
         self._play(dec.commands, frame.stamp_ns, report)
         in_node = None if self._first_wall is None else self._first_wall - self._taken_wall
         self.cycle_log.append(CycleTiming(int(frame.stamp_ns), self._age_s, float(res.timings_s.get("cycle", 0.0)), decide_s,
-                                          in_node, self._first_latency))
+                                          in_node, self._first_latency, step_cpu,
+                                          tuple((k, float(v)) for k, v in res.timings_s.items() if k != "cycle")))
         if dec.arm:
             return self._arm(res, task)
         if task.record.cycles >= self.config.max_cycles:
@@ -459,8 +483,11 @@ class PipelineNode:
         cyc = list(self.cycle_log)
         parts = {"age_s": [c.age_s for c in cyc], "step_s": [c.step_s for c in cyc], "executive_s": [c.decide_s for c in cyc],
                  "in_node_s": [c.in_node_s for c in cyc], "latency_s": [c.latency_s for c in cyc],
-                 "latency_less_step_s": [c.latency_s - c.step_s for c in cyc if c.latency_s is not None]}
-        return {"cycles": len(cyc), **{f"{k}_p{q}": _pct(v, q) for k, v in parts.items() for q in (50, 99)}}
+                 "latency_less_step_s": [c.latency_s - c.step_s for c in cyc if c.latency_s is not None],
+                 "step_cpu_s": [c.step_cpu_s for c in cyc]}
+        out: dict[str, Any] = {"cycles": len(cyc), **{f"{k}_p{q}": _pct(v, q) for k, v in parts.items() for q in (50, 99)}}
+        out["tail"] = tail_breakdown(cyc)
+        return out
 
     def run_info(self) -> dict:
         return {"config": self.config.to_dict(), "bounds": list(self.bounds), "sensing_range": self.sensing_range}

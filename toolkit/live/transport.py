@@ -52,13 +52,13 @@ class Request(Protocol):
 
 
 class Transport(Protocol):
-    def publish(self, topic: str, data: bytes) -> None: ...
+    def publish(self, topic: str, data: bytes | bytearray) -> None: ...
 
     def subscribe(self, topic: str, callback: Callable[[str, bytes], None]) -> None: ...
 
     def serve(self, service: str) -> Callable[[], Request | None]: ...
 
-    def request(self, service: str, data: bytes, timeout_s: float) -> bytes | None: ...
+    def request(self, service: str, data: bytes | bytearray, timeout_s: float) -> bytes | None: ...
 
     def close(self) -> None: ...
 
@@ -120,7 +120,7 @@ class ZenohTransport:
     def _key(self, topic: str) -> str:
         return key_of(topic, self.namespace)
 
-    def publish(self, topic: str, data: bytes) -> None:
+    def publish(self, topic: str, data: bytes | bytearray) -> None:
         with self._lock:
             pub = self._pubs.get(topic)
             if pub is None:
@@ -161,7 +161,7 @@ class ZenohTransport:
 
         return poll
 
-    def request(self, service: str, data: bytes, timeout_s: float) -> bytes | None:
+    def request(self, service: str, data: bytes | bytearray, timeout_s: float) -> bytes | None:
         replies = self.session.get(self._key(service), payload=data, timeout=float(timeout_s))
         for reply in replies:
             if reply.ok is not None:
