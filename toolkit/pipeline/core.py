@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Sequence, TypeVar
 
 import numpy as np
@@ -29,6 +29,7 @@ from ..errors import AptkError
 from ..messages import Behavior, Frame, Observation3D, StepResult, WorldHypothesis
 from ..planning.goals import ViewGeometry
 from ..planning.grid import OccupancyGrid
+from ..planning.scanmatch import ScanMatcher
 from ..planning.depth import depth_points
 from ..planning.policy import Candidate, Commitment
 from ..timing import StageTimer
@@ -58,6 +59,11 @@ class InstructResult:
     timings_s: dict[str, float] = field(default_factory=dict)
     reanalysis_frames: int = 0  # stored keyframes the new detectors ran over
     reanalysis_detectors: tuple[str, ...] = ()
+
+
+# scan-matched odometry is good to a few centimetres where wheel odometry drifts ~2 % of the distance: the
+# map's pose graphs weigh it accordingly, so detections of landmarks do not pull the poses off it
+SCAN_MATCHED_ODOMETRY: dict[str, Any] = {"odom_sigma_per_m": 0.005, "odom_yaw_sigma_per_rad": 0.005, "pose_sigma_per_m": 0.01}
 
 
 def grid_resolution_for(bounds: Sequence[float], max_cells: int = 40_000) -> float:
@@ -102,7 +108,7 @@ class Pipeline:
             mc = MapConfig(particles=config.particles, resample_threshold=config.resample_threshold,
                            sensing_range=self.sensing_range, bounds=self.bounds,
                            keyframe_stride=config.keyframe_stride, keyframe_capacity=config.keyframe_capacity,
-                           pose_window=config.pose_window)
+                           pose_window=config.pose_window, **(SCAN_MATCHED_ODOMETRY if config.scan_matching else {}))
             from ..mapping.streams import DecisionStreams
 
             # one stream per random decision (common random numbers): AP and EP differ only where maps do
@@ -115,6 +121,7 @@ class Pipeline:
         self.localize_with_map = localize_with_map
         self.robot_pose: Transform | None = None
         self.grid = grid or OccupancyGrid(self.bounds, grid_resolution_for(self.bounds))
+        self.scan_matcher = ScanMatcher() if config.scan_matching else None
         self.bumps: list[tuple[float, float]] = []  # shared with the executive (places it bumped into something)
         if policy is None:
             commitment = Commitment() if config.commitment else None
@@ -203,6 +210,8 @@ class Pipeline:
             return out
 
         odom = odom_pose if odom_pose is not None else frame.base_pose
+        if self.scan_matcher is not None:
+            frame, odom = run("scan_match", lambda: self._scan_matched(frame, odom))
         run("predict", lambda: self.map.predict(odom, frame.stamp_ns))
         detections = run("detect", lambda: list(self.bank.detect(frame.rgb, self.detectors)) if self.detectors else [])
         observations = run("lift", lambda: list(self.lifter.lift(frame, detections)) if detections else [])
@@ -212,7 +221,9 @@ class Pipeline:
         robot = self._localize(frame, top)
         scan = frame.scan
         if scan is not None:
-            run("occupancy", lambda: self.grid.update_scan(scan, robot))
+            # with scan matching the lidar map is built on the matched pose, the pose it is matched against
+            at = frame.base_pose if self.scan_matcher is not None else robot
+            run("occupancy", lambda: self.grid.update_scan(scan, at))
             # walls and cabinets the lidar found: the map hypothesizes unseen objects clear of them
             self.map.note_structure(self.grid.walls(), self.grid.bounds, self.grid.resolution)
         if self.config.depth_obstacles and frame.depth_source is not None:  # the camera's layer, whatever detectors run
@@ -237,6 +248,20 @@ class Pipeline:
                           predicted_objects=sum(1 for o in top.objects if o.is_predicted) if top else 0,
                           effective_sample_size=float(self.map.effective_sample_size()),
                           grounding_text=grounding.text)
+
+    def _scan_matched(self, frame: Frame, odom: Transform) -> tuple[Frame, Transform]:
+        """``frame`` and its odometry with the scan matcher's correction of the believed pose applied (the
+        correction first updated by this frame's scan against the grid so far)."""
+        matcher = self.scan_matcher
+        assert matcher is not None
+        if frame.scan is not None:
+            matcher.update(self.grid, frame.scan, frame.base_pose)
+        c = matcher.correction
+        start = frame.base_pose @ odom.inverse()  # map <- odom
+        in_odom = start.inverse() @ c @ start  # the same correction on the odometry's side
+        fixed = replace(frame, base_pose=c @ frame.base_pose, camera_pose=c @ frame.camera_pose,
+                        odom_pose=None if frame.odom_pose is None else in_odom @ frame.odom_pose)
+        return fixed, in_odom @ odom
 
     def _behaviors(self, grounding: Grounding, hyps: list[WorldHypothesis]) -> list[tuple[WorldHypothesis, list[Behavior]]]:
         """Each world's behaviors. Worlds equal in all that grounding reads (objects, relations, robot
