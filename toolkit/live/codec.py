@@ -7,7 +7,7 @@ is counted under (truncated or corrupt CDR, an unknown type, a wrong encapsulati
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 from ..sim.messages_ros import RosMessages
 
@@ -32,7 +32,7 @@ class Codec:
     def encode(self, msg: Any, msgtype: str) -> bytearray:
         """CDR of ``msg``: the serializer's own buffer, not a copy of it (a transport takes a bytearray
         as it takes bytes; the 0.4 MB of an RGB-D frame is copied once less)."""
-        return self.ts.serialize_cdr(msg, msgtype).obj
+        return cast(bytearray, self.ts.serialize_cdr(msg, msgtype).obj)
 
     def decode(self, data: bytes, msgtype: str) -> Any:
         if msgtype not in self.ts.types:

@@ -123,7 +123,7 @@ def tail_breakdown(cycles: list[CycleTiming], share: float = 0.1) -> dict[str, A
     done = [c for c in cycles if c.latency_s is not None]
     if len(done) < 10:
         return None
-    slow = sorted(done, key=lambda c: c.latency_s)[-max(1, int(len(done) * share)):]
+    slow = sorted(done, key=lambda c: c.latency_s or 0.0)[-max(1, int(len(done) * share)):]
 
     def means(cs: list[CycleTiming]) -> dict[str, float]:
         m = {"latency_s": float(np.mean([c.latency_s for c in cs])), "age_s": float(np.mean([c.age_s or 0.0 for c in cs])),
@@ -201,7 +201,7 @@ class PipelineNode:
         if self.recorder is not None and topic != TOPIC_INSTRUCTION:  # instructions: when they take effect
             self.recorder.write(topic, msgtype, msg, self.latest.clock_ns)
 
-    def _send(self, topic: str, data: bytes, msg) -> None:
+    def _send(self, topic: str, data: bytes | bytearray, msg) -> None:
         self.t.publish(topic, data)
         if self.recorder is not None:
             self.recorder.write(topic, BY_NAME[topic].msgtype, msg, self.latest.now_ns())

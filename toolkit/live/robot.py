@@ -203,7 +203,7 @@ class RobotNode:
         if self._arm_reply is not None:
             req, answer = self._arm_reply
             if self._arm_until_ns is None or t_ns >= self._arm_until_ns:
-                req.reply(self.codec.encode(self.codec.msgs.string(json.dumps(answer)), STRING))
+                req.reply(bytes(self.codec.encode(self.codec.msgs.string(json.dumps(answer)), STRING)))
                 self._arm_reply = None
             return
         asked = self._arm_poll()
@@ -216,7 +216,7 @@ class RobotNode:
             kind, cls = str(ask["behavior"]), str(ask["target_class"])
         except (Undecodable, ValueError, KeyError, TypeError):
             self._bad("bad_arm_request")
-            req.reply(self.codec.encode(self.codec.msgs.string(json.dumps({"success": False, "reason": "bad request"})), STRING))
+            req.reply(bytes(self.codec.encode(self.codec.msgs.string(json.dumps({"success": False, "reason": "bad request"})), STRING)))
             return
         answer = self.grasp(kind, cls)
         with self._lock:

@@ -59,7 +59,7 @@ class GateStats:
 
 
 class CommandGate:
-    def __init__(self, latest: Latest, publish: Callable[[str, bytes, object], None], codec: Codec,
+    def __init__(self, latest: Latest, publish: Callable[[str, bytes | bytearray, object], None], codec: Codec,
                  limits: Limits | None = None) -> None:
         self.latest, self.publish, self.codec = latest, publish, codec
         self.lim = limits or Limits()
