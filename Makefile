@@ -16,7 +16,7 @@ test-fast: setup
 	.venv/bin/python -m pytest tests -m "not slow"
 
 lint: setup
-	.venv/bin/ruff check toolkit
+	.venv/bin/ruff check toolkit tests
 	.venv/bin/mypy
 
 bench: setup

@@ -276,7 +276,7 @@ def test_live_decode_is_the_ingest_decode_with_the_pixels_viewing_the_received_b
             with pytest.raises(Undecodable) as e:
                 c.decode(data[:cut], typ)
             assert e.value.reason == "corrupt_cdr"
-            with pytest.raises(Exception):
+            with pytest.raises(Exception):  # noqa: B017 - whatever rosbags raises on a cut payload, it raises
                 c.ts.deserialize_cdr(data[:cut], typ)
 
 

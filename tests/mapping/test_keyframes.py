@@ -43,7 +43,7 @@ def test_lazy_sources_are_kept_as_references():
     st.offer(f, f.base_pose, frozenset())
     st.compress()  # the in-memory depth; the lazy RGB stays a reference, not read
     assert not calls and st.nbytes < 20_000
-    next(iter(st)).frame().rgb
+    assert next(iter(st)).frame().rgb.shape == (240, 320, 3)  # decoded on first access
     assert calls == [1]
 
 

@@ -1,8 +1,6 @@
 from __future__ import annotations
 
-import math
 
-import numpy as np
 import pytest
 
 from toolkit.messages import Detection, Frame

@@ -3,7 +3,6 @@
 import math
 
 import numpy as np
-import pytest
 
 from toolkit.messages import Behavior, LaserScan, WorldHypothesis, WorldObject
 from toolkit.planning.astar import astar, nearest_free, smooth

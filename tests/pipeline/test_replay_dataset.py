@@ -38,7 +38,7 @@ def test_replay_of_a_recorded_log_in_both_modes_into_one_rrd(dataset):
     for mode in ("ap", "ep"):
         bank = TruthBank.per_class(CLASS_NAMES)
 
-        def factory(cfg, bounds):
+        def factory(cfg, bounds, bank=bank):
             return Pipeline(cfg, bounds, grounder=g, bank=bank, lifter=Lifter(4.5), sensing_range=4.5)
 
         run = replay(RegisteringDataset(ds, bank), RunConfig(mode=mode, particles=3), pipeline_factory=factory,

@@ -1,6 +1,5 @@
 """Rerun: both runs under /ap and /ep in one .rrd with a side-by-side blueprint, read back with rerun's reader."""
 
-import numpy as np
 
 from toolkit.messages import Behavior, Detection, StepResult, WorldHypothesis, WorldObject
 from toolkit.viz.rerun_log import RerunRecording, rrd_entities, rrd_view_origins
@@ -16,7 +15,8 @@ def test_rrd_holds_both_roots_and_the_expected_entities(tmp_path):
         lg.log_truth([WorldObject("b", "box", (1.0, 1.0, 0.15), (0.5, 0.4, 0.3))])
         lg.log_text(0.0, "instruction: retrieve the ball inside the box")
         for i in range(3):
-            hyp = WorldHypothesis((WorldObject("obj0", "box", (1.0, 1.0, 0.15)), WorldObject("p1", "ball", (2.0, 1.0, 0.1), is_predicted=True)), weight=0.7, particle=0)
+            objects = (WorldObject("obj0", "box", (1.0, 1.0, 0.15)), WorldObject("p1", "ball", (2.0, 1.0, 0.1), is_predicted=True))
+            hyp = WorldHypothesis(objects, weight=0.7, particle=0)
             res = StepResult(i, root, ("ball",), (Detection("ball", (2, 2, 8, 8), 0.9, "ball"),), (),
                              Behavior("retrieve", "p1", "ball", 0.5, (1.5, 1.0, 0.0), True), 0.7,
                              {"detect": 0.01, "map": 0.002, "cycle": 0.02})

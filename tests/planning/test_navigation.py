@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 
 from toolkit.messages import Behavior, WorldObject
 from toolkit.planning import executive as exm
