@@ -93,8 +93,9 @@ def test_structure_keeps_walls_and_cabinets_with_their_inside_not_small_blobs():
 def test_new_objects_are_hypothesized_clear_of_structure():
     g = ExploredGrid(MapConfig(bounds=(0.0, 0.0, 10.0, 10.0)))
     before = g.unexplored_fraction()
-    s = Structure(_walls(), (0.0, 0.0, 10.0, 10.0), 0.1)
-    g.note_structure(s)
+    g.note_walls(_walls(), (0.0, 0.0, 10.0, 10.0), 0.1)
+    s = g.structure
+    assert s is not None
     assert before == 1.0 and g.unexplored_fraction() == 1.0
     g.observed[:] = True
     inside = s.clearance_at(g.centres[:, :2]) < 0.1

@@ -27,7 +27,7 @@ from .metric import FrameObservations, MetricLayer
 from .particle import Particle, slot_points
 from .sectors import capped_add, sector_of
 from .streams import SequentialStreams, Streams
-from .visibility import ExploredGrid, Structure, View
+from .visibility import ExploredGrid, View
 
 _LOG2PI = math.log(2 * math.pi)
 GIVE_UP_SLOT_LOGMISS = math.log(0.2)  # a container given up on keeps a fifth of its weight per give-up
@@ -164,7 +164,7 @@ class SemanticMap:
     def note_structure(self, walls: np.ndarray, bounds: Sequence[float], resolution: float) -> None:
         """The lidar grid's occupied cells (``OccupancyGrid.walls``): walls and cabinets leave the prior over
         unexplored space, and new objects are hypothesized clear of them (``visibility.Structure``)."""
-        self.grid.note_structure(Structure(walls, bounds, resolution))
+        self.grid.note_walls(walls, bounds, resolution)
 
     def clear_annotations(self) -> None:
         """Forget language hypotheses (a new task); seen objects stay."""
@@ -545,10 +545,10 @@ class SemanticMap:
                               tolerance=np.repeat(tol, grid.shape[1])).reshape(len(preds), -1).mean(axis=1)
         miss = self._expected_log_miss(vis)
         if cfg.view_sectors:  # a hypothesis in a seen container: its misses saturate per bearing as the slot's do
+            secs = sector_of(view.cam_pos[:2], pts[:, :2], cfg.view_sectors)
             for k, q in enumerate(preds):
                 if q.sector_miss is not None and miss[k] < 0:
-                    sec = int(sector_of(view.cam_pos[:2], pts[k : k + 1, :2], cfg.view_sectors)[0])
-                    q.sector_miss[sec], d = capped_add(q.sector_miss[sec], miss[k], self._sector_cap)
+                    q.sector_miss[secs[k]], d = capped_add(q.sector_miss[secs[k]], miss[k], self._sector_cap)
                     miss[k] = float(d)
         thr = math.log(self.config.refute_threshold)
         refuted = []

@@ -89,8 +89,10 @@ class ExploredGrid:
         gx, gy = np.meshgrid(xs, ys, indexing="ij")
         self.centres = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, cfg.probe_height)])
         self.observed = np.zeros(gx.size, dtype=bool)
-        self.structure: Structure | None = None
+        self._walls: tuple[np.ndarray, tuple, float] | None = None  # the lidar's occupied cells, as last noted
+        self._structure: Structure | None = None  # built from them when a hypothesis is first placed after
         self._room: np.ndarray | None = None  # metres from each cell centre to the structure
+        self._open: np.ndarray | None = None  # cells an object could stand in (``OPEN_CLEARANCE_M`` from it)
 
     def copy(self) -> "ExploredGrid":
         g = ExploredGrid.__new__(ExploredGrid)
@@ -115,22 +117,26 @@ class ExploredGrid:
         self.observed[cells] = True
         return new
 
-    def note_structure(self, structure: Structure) -> None:
-        """The lidar's walls and cabinets (``Structure``): no unseen object stands inside them, and the
-        camera never sees into them, so their cells leave the prior over unexplored space."""
-        self.structure = structure
-        self._room = structure.clearance_at(self.centres[:, :2])
+    def note_walls(self, walls: np.ndarray, bounds, resolution: float) -> None:
+        """The lidar grid's occupied cells (``OccupancyGrid.walls``), noted after every scan; their
+        ``Structure`` (walls and cabinets: no unseen object stands inside them, the camera never sees into
+        them, so their cells leave the prior over unexplored space) is built only when it is next used."""
+        self._walls = (walls, tuple(bounds), float(resolution))
+        self._structure = self._room = self._open = None
 
-    def _open(self) -> np.ndarray:
-        room = self._room
-        return np.ones(len(self.observed), dtype=bool) if room is None else room >= OPEN_CLEARANCE_M
+    @property
+    def structure(self) -> Structure | None:
+        if self._structure is None and self._walls is not None:
+            self._structure = Structure(*self._walls)
+            self._room = self._structure.clearance_at(self.centres[:, :2])
+            self._open = self._room >= OPEN_CLEARANCE_M
+        return self._structure
 
     def unexplored_fraction(self) -> float:
         """The unexplored share of the cells an object could stand in (structure left out)."""
-        open_ = self._open()
-        if not open_.any():
+        if self.structure is None or self._open is None or not self._open.any():
             return float(1.0 - self.observed.mean())
-        return float(np.count_nonzero(open_ & ~self.observed) / np.count_nonzero(open_))
+        return float(np.count_nonzero(self._open & ~self.observed) / np.count_nonzero(self._open))
 
     def sample_unexplored(self, rng: np.random.Generator, avoid: np.ndarray | None = None, clearance: float = 0.4,
                           footprint: float = 0.0) -> np.ndarray:
@@ -140,6 +146,7 @@ class ExploredGrid:
         The documented prior for new hypothesized objects; when everything is explored it falls back
         to the whole bounds (language insists the object exists, so it is somewhere).
         """
+        structure = self.structure
         room = self._room
         free = ~self.observed
         if room is not None:
@@ -150,7 +157,6 @@ class ExploredGrid:
         if not len(cand):
             cand = np.arange(len(self.observed))
         res = self.cfg.grid_resolution
-        structure = self.structure
         for _ in range(8):
             c = self.centres[cand[rng.integers(len(cand))], :2]
             p = c + rng.uniform(-res / 2, res / 2, size=2)
@@ -174,7 +180,7 @@ class Structure:
 
         self.bounds = tuple(float(b) for b in bounds)
         self.resolution = float(resolution)
-        labels, n = ndimage.label(walls, structure=np.ones((3, 3), dtype=bool))
+        labels, _ = ndimage.label(walls, structure=np.ones((3, 3), dtype=bool))
         keep = np.zeros(walls.shape, dtype=bool)
         for k, sl in enumerate(ndimage.find_objects(labels), start=1):
             if sl is None:
