@@ -41,7 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
-from toolkit.atomic import write_json_atomic
+from toolkit.atomic import check_output_path, write_json_atomic
+from toolkit.errors import OutputError
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = Path(__file__).resolve().parent / "results" / "live_latency.json"
@@ -302,7 +303,13 @@ def main(argv=None) -> int:
     ap.add_argument("--robot-nice", type=int, default=ROBOT_NICE, help=f"niceness of the robot process beside the pipeline (default {ROBOT_NICE})")
     ap.add_argument("--out", type=Path, default=OUT,
                     help="where the JSON goes (default bench/results/live_latency.json; a run on a loaded machine belongs elsewhere)")
+    ap.add_argument("--force", action="store_true", help="replace an existing --out file (the default results file is always replaced)")
     args = ap.parse_args(argv)
+    try:  # before minutes of measuring: a path that cannot be written, or a user's file, is refused now
+        check_output_path(args.out, what="--out", force=args.force or args.out == OUT)
+    except OutputError as e:
+        print(f"live_latency: error: {e}", file=sys.stderr)
+        return 2
     doc: dict = {"command": "python -m bench.live_latency " + " ".join(argv if argv is not None else sys.argv[1:]),
                  "rate": args.rate, "camera_hz": args.camera_hz, "robot_nice": args.robot_nice,
                  "load_average_1min_start": round(os.getloadavg()[0], 2),
