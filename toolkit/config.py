@@ -33,7 +33,7 @@ class RunConfig:
     compute: str = "measured"  # the closed loop's clock: "measured" (wall time here) or a compute profile (husky-2019)
     commitment: bool = True  # the policy keeps its target while it makes headway (toolkit/planning/policy.py)
     depth_obstacles: bool = True  # the camera's depth image marks obstacles in the planning grid (planning/depth.py)
-    scan_matching: bool = False  # the lidar corrects the odometry's drift before the map (planning/scanmatch.py)
+    scan_matching: bool = True  # the lidar corrects the odometry's drift before the map (planning/scanmatch.py)
     # > 0: each map particle's pose graph keeps at most this many pose nodes, older ones marginalized out
     # (mapping/metric.py; bounded memory over a long live run); 0 keeps all (replay and the closed loop)
     pose_window: int = 0

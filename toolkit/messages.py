@@ -220,6 +220,7 @@ class StepResult:
     timings_s: Mapping[str, float]
     frame_index: int = -1
     robot_pose: Transform | None = None  # map <- base_link the step worked in (the top particle's estimate)
+    observed_from: Transform | None = None  # map <- base_link the observations are in (the frame's pose, scan-matched if on)
     hypotheses: tuple[WorldHypothesis, ...] = ()  # every particle's world, as behavior inference saw it
     candidates: tuple[Candidate, ...] = ()  # the policy's best candidates, best first
     score: float = 0.0  # the chosen candidate's policy score

@@ -62,6 +62,7 @@ class MapConfig:
     odom_sigma_base: tuple[float, float, float] = (0.002, 0.002, 0.001)
     odom_sigma_per_m: float = 0.02  # translation noise grows with distance travelled (filtered Husky odometry)
     odom_yaw_sigma_per_rad: float = 0.02
+    odom_yaw_sigma_per_m: float = 0.01  # heading drift per metre driven (skid steering: the simulator's yaw bias)
     pose_sigma_per_m: float = 0.03  # extra innovation spread from pose drift since the last pose node
     huber_k: float = 1.345  # > 0: Huber kernel (in sigmas) on detection factors; 0: plain Gaussian
     landmark_prior_sigma: float = 10.0  # weak prior that keeps a landmark's first linearization sane

@@ -195,7 +195,7 @@ class MetricLayer:
         d = float(np.hypot(delta[0], delta[1]))
         sx = cfg.odom_sigma_base[0] + cfg.odom_sigma_per_m * d
         sy = cfg.odom_sigma_base[1] + cfg.odom_sigma_per_m * d
-        sth = cfg.odom_sigma_base[2] + cfg.odom_yaw_sigma_per_rad * abs(delta[2]) + 0.01 * d
+        sth = cfg.odom_sigma_base[2] + cfg.odom_yaw_sigma_per_rad * abs(delta[2]) + cfg.odom_yaw_sigma_per_m * d
         return gtsam.noiseModel.Diagonal.Sigmas(np.array([sx, sy, sth]))
 
     def _pose_node(self, fo: FrameObservations, graph, values) -> tuple[int, np.ndarray]:

@@ -63,7 +63,8 @@ class InstructResult:
 
 # scan-matched odometry is good to a few centimetres where wheel odometry drifts ~2 % of the distance: the
 # map's pose graphs weigh it accordingly, so detections of landmarks do not pull the poses off it
-SCAN_MATCHED_ODOMETRY: dict[str, Any] = {"odom_sigma_per_m": 0.005, "odom_yaw_sigma_per_rad": 0.005, "pose_sigma_per_m": 0.01}
+SCAN_MATCHED_ODOMETRY: dict[str, Any] = {"odom_sigma_per_m": 0.003, "odom_yaw_sigma_per_rad": 0.003, "odom_yaw_sigma_per_m": 0.002,
+                                         "pose_sigma_per_m": 0.01}
 
 
 def grid_resolution_for(bounds: Sequence[float], max_cells: int = 40_000) -> float:
@@ -242,7 +243,7 @@ class Pipeline:
         behavior: Behavior | None = best.behavior if best is not None else None
         return StepResult(int(frame.stamp_ns), self.mode, tuple(self.detectors), tuple(detections), tuple(observations),
                           behavior, float(top.weight) if top else 0.0, t, frame.index,
-                          robot_pose=robot, hypotheses=tuple(hyps), worlds=len(hyps), candidates=tuple(cands[:5]),
+                          robot_pose=robot, observed_from=frame.base_pose, hypotheses=tuple(hyps), worlds=len(hyps), candidates=tuple(cands[:5]),
                           score=best.score if best else 0.0,
                           detected_objects=sum(1 for o in top.objects if not o.is_predicted) if top else 0,
                           predicted_objects=sum(1 for o in top.objects if o.is_predicted) if top else 0,

@@ -82,6 +82,7 @@ def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: Occupanc
     walls = grid.walls() if grid is not None else None
     has_walls = walls is not None and bool(walls.any())
     best = None
+    spare: tuple[tuple[bool, float, float], float, float] | None = None  # the best spot already tried
     passes = (True,) if sight_only and has_walls else (True, False) if has_walls else (False,)
     for scale, sight in ((sc, s) for s in passes for sc in (1.0, 1.2, 1.45)):
         if best is not None:
@@ -103,15 +104,24 @@ def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: Occupanc
                     if reach[cell] < 0:
                         continue
                     d = float(reach[cell]) * grid.resolution
-            if any(math.hypot(gx - ax, gy - ay) < AVOID_RADIUS_M for ax, ay in avoid):
+            clear = grid is None or walls is None or in_sight(grid, walls, (gx, gy), (tx, ty), near)
+            gap = min((math.hypot(gx - ax, gy - ay) for ax, ay in avoid), default=math.inf)
+            if gap < AVOID_RADIUS_M:
+                # every usable spot may have been tried: then the one farthest from all tried (in sight
+                # first), so the robot goes round the target instead of standing where it failed
+                key = (clear, gap, -d)
+                if spare is None or key > spare[0]:
+                    spare = (key, gx, gy)
                 continue
-            if sight and grid is not None and walls is not None and not in_sight(grid, walls, (gx, gy), (tx, ty), near):
+            if sight and not clear:
                 continue
             if best is None or d < best[0] - 1e-9:
                 best = (d, gx, gy)
     if best is None and sight_only:
         return None
-    if best is None:  # nothing free around it (grid still empty near it): the side facing the robot
+    if best is None and spare is not None:
+        gx, gy = spare[1], spare[2]
+    elif best is None:  # nothing free around it (grid still empty near it): the side facing the robot
         gx, gy = tx + rad * math.cos(toward), ty + rad * math.sin(toward)
     else:
         gx, gy = best[1], best[2]

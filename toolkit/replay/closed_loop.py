@@ -151,13 +151,14 @@ def _confirmed(res: StepResult, frame: Frame, robot: Transform, best) -> bool:
     """Does this frame hold a detection of the chosen target (same class, lifted within
     ``CONFIRM_RADIUS_M`` of it), and does the map believe the target real (existence at least
     ``CONFIRM_EXISTENCE``, from at least ``CONFIRM_DETECTIONS`` frames)? Observations are in the
-    frame's pose; the target is in the map's."""
+    step's frame pose (``StepResult.observed_from``); the target is in the map's."""
     if best is None:
         return False
     t = best.target
     if t.existence < CONFIRM_EXISTENCE or t.detections < CONFIRM_DETECTIONS:
         return False
-    corr = robot @ frame.base_pose.inverse()
+    # the observations were lifted in the pose the step saw (scan-matched when that is on), not the source's
+    corr = robot @ (res.observed_from or frame.base_pose).inverse()
     for o in res.observations:
         if o.class_name != t.class_name:
             continue
