@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from toolkit.atomic import write_json_atomic
-from toolkit.config import RunConfig
+from toolkit.config import SCAN_MATCHING, RunConfig
 from toolkit.replay.closed_loop import LoadedModels, run_closed_loop
 from toolkit.replay.paired import pair_summary
 from toolkit.sim.generate import ENVIRONMENT, TEMPLATES, generate_world
@@ -35,7 +35,7 @@ TARGET = {"indoor": 0.6, "outdoor": 0.5}
 
 def config_key(args) -> str:
     key = f"{args.compute}|commit={int(not args.no_commitment)}|depth={int(not args.no_depth_obstacles)}|p={args.particles or 'paper'}"
-    return key + ("|scan=1" if not args.no_scan_matching else "")
+    return key + f"|scan={args.scan_matching}"
 
 
 def summarize(episodes: dict, key: str) -> dict:
@@ -95,8 +95,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-commitment", action="store_true", help="the plain argmax policy (ablation)")
     ap.add_argument("--no-depth-obstacles", action="store_true", help="no camera obstacle layer (ablation)")
     ap.add_argument("--particles", type=int, default=None, help="default: 10 indoors, 20 outdoors (the paper)")
-    ap.add_argument("--no-scan-matching", action="store_true",
-                    help="wheel odometry alone, no lidar correction (ablation; planning/scanmatch.py)")
+    ap.add_argument("--scan-matching", choices=SCAN_MATCHING, default="auto",
+                    help="the lidar corrects the odometry (planning/scanmatch.py); auto: indoors only (default)")
     ap.add_argument("--tag", default="", help="results file suffix: bench/results/pipeline_paired-TAG.json")
     ap.add_argument("--rerun", action="store_true", help="run episodes already stored again (default: keep them)")
     ap.add_argument("--merge", nargs="+", default=[], metavar="JSON",
@@ -136,7 +136,7 @@ def main(argv=None) -> int:
                         continue
                     cfg = RunConfig(mode=mode, particles=n, seed=seed, compute=args.compute,
                                     commitment=not args.no_commitment, depth_obstacles=not args.no_depth_obstacles,
-                                    scan_matching=not args.no_scan_matching)
+                                    scan_matching=args.scan_matching)
                     t0, c0 = time.perf_counter(), time.process_time()
                     assert models is not None
                     run = run_closed_loop(world, cfg, pipeline_factory=models.pipeline_factory())

@@ -15,6 +15,7 @@ from .yamlpos import safe_load
 from .errors import ConfigError
 
 MODES = ("ap", "ep")
+SCAN_MATCHING = ("auto", "on", "off")
 
 
 @dataclass(frozen=True)
@@ -33,13 +34,18 @@ class RunConfig:
     compute: str = "measured"  # the closed loop's clock: "measured" (wall time here) or a compute profile (husky-2019)
     commitment: bool = True  # the policy keeps its target while it makes headway (toolkit/planning/policy.py)
     depth_obstacles: bool = True  # the camera's depth image marks obstacles in the planning grid (planning/depth.py)
-    scan_matching: bool = True  # the lidar corrects the odometry's drift before the map (planning/scanmatch.py)
+    # the lidar corrects the odometry's drift before the map (planning/scanmatch.py): "on", "off", or "auto",
+    # on where the lidar sees walls: a caller that knows the world resolves it (``for_environment``:
+    # off outdoors, where sparse returns let the match slide), one that does not (replay, live) takes "on"
+    scan_matching: str = "auto"
     # > 0: each map particle's pose graph keeps at most this many pose nodes, older ones marginalized out
     # (mapping/metric.py; bounded memory over a long live run); 0 keeps all (replay and the closed loop)
     pose_window: int = 0
 
     def __post_init__(self) -> None:
         _check_types(self)
+        if self.scan_matching not in SCAN_MATCHING:
+            raise ConfigError(f"config: scan_matching must be one of {SCAN_MATCHING}, got {self.scan_matching!r}")
         if self.mode not in MODES:
             raise ConfigError(f"config: mode must be one of {MODES}, got {self.mode!r}")
         if not (1 <= self.particles <= 10000):
@@ -60,6 +66,17 @@ class RunConfig:
                 raise ConfigError(f"config: {name} must be in {lo}..{hi}, got {v}")
         if 0 < self.pose_window < 4:
             raise ConfigError(f"config: pose_window must be 0 (keep every pose) or at least 4, got {self.pose_window}")
+
+    @property
+    def scan_matches(self) -> bool:
+        """Whether the pipeline matches scans ("auto" not resolved for a world counts as on)."""
+        return self.scan_matching != "off"
+
+    def for_environment(self, environment: str) -> "RunConfig":
+        """This config with "auto" scan matching resolved for a world's environment (indoor / outdoor)."""
+        if self.scan_matching != "auto":
+            return self
+        return self.replace(scan_matching="off" if environment == "outdoor" else "on")
 
     def replace(self, **kw) -> "RunConfig":
         return dataclasses.replace(self, **kw)

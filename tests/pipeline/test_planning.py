@@ -159,3 +159,26 @@ def test_path_distances_go_around_walls_and_the_mask_frees_the_robot_spot():
     assert m[g.to_cell(0.0, 0.0)] and m[g.to_cell(-1.5, -1.5)] and not m[g.to_cell(-1.5, 1.5)]
     m = planning_mask(g, [box], free_at=(0.0, 0.0))
     assert not m[g.to_cell(0.0, 0.0)]  # the robot stands there: it may plan its way out
+
+
+def test_goal_goes_round_the_target_when_every_stand_off_was_tried():
+    """Every reachable stand-off already tried (all within the avoid radius of a tried viewpoint): the goal is
+    the tried spot farthest from all tried ones, not the spot the robot stands on (it stood there for good)."""
+    from toolkit.planning.goals import AVOID_RADIUS_M, CANDIDATES, ViewGeometry, goal_radius
+
+    g = OccupancyGrid((-5.0, -5.0, 5.0, 5.0), 0.1)
+    target = obj("b", "box", 0.0, 0.0)
+    rad = goal_radius(target, ViewGeometry())
+    # tried: every spot on the stand-off circles, densely, except none; the last try stood where the robot is
+    ring = [(s * rad * math.cos(a), s * rad * math.sin(a)) for s in (1.0, 1.2, 1.45)
+            for a in np.linspace(0, 2 * math.pi, 4 * CANDIDATES, endpoint=False)]
+    robot = (rad, 0.0)
+    tried = ring[::3] + [robot]
+    assert all(min(math.dist(p, t) for t in tried) < AVOID_RADIUS_M for p in ring)
+    gx, gy, _ = goal_near(target, robot, g, avoid=tried)
+    assert math.dist((gx, gy), robot) > AVOID_RADIUS_M  # it moves, round the target
+    gap = min(math.dist((gx, gy), t) for t in tried)
+    assert gap > 0.05  # and to a spot between the tried ones, not onto one
+    # with spots left untried, those win as before
+    gx2, gy2, _ = goal_near(target, robot, g, avoid=[robot])
+    assert min(math.dist((gx2, gy2), t) for t in [robot]) >= AVOID_RADIUS_M

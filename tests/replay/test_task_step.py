@@ -103,3 +103,21 @@ def test_an_unconfirmed_first_arrival_looks_again_as_before():
     _, ts = step(pipe, ex, Transform.from_xy_yaw(2.5, 4.0, 0.0), seen=False)
     assert not ts.arm and ts.unconfirmed == 1 and ts.motion.status is MotionStatus.CONFIRMING
     assert ex.verification is None
+
+
+def test_confirmation_reads_the_observations_in_the_pose_they_were_lifted_in():
+    """With scan matching the step lifts in the corrected pose (``StepResult.observed_from``), which can be
+    metres from the source frame's drifted one: a detection on the target confirms it all the same."""
+    ex = Executive(OccupancyGrid((0.0, 0.0, 8.0, 8.0), 0.1))
+    pipe = Pipe(BALL)
+    robot = Transform.from_xy_yaw(2.5, 4.0, 0.0)
+    obs = (Observation3D("ball", 0.8, np.array(BALL.position), np.full(3, 0.15), np.eye(3) * 0.01, 0, 1.5, np.zeros(3)),)
+    b = pipe.best.behavior
+    drifted = frame_at(1.0, 2.5, 0.3)  # the source's believed pose, 2 m and 0.3 rad off
+    motion = ex.act(robot, b, pipe.world.objects)
+    assert motion.status is MotionStatus.ARRIVED
+    lifted_in_matched = StepResult(0, "ap", ("ball",), (), obs, b, 1.0, {}, observed_from=robot)
+    assert cl._confirmed(lifted_in_matched, drifted, robot, pipe.best)
+    # the old reading (observations taken to be in the drifted frame's pose) puts the ball 2 m off
+    lifted_in_drifted = StepResult(0, "ap", ("ball",), (), obs, b, 1.0, {})
+    assert not cl._confirmed(lifted_in_drifted, drifted, robot, pipe.best)

@@ -65,7 +65,7 @@ def evaluate_dataset(path, *, mode="ap", instructions=None, particles=10, seed=0
         bank: Any = truth
     else:
         truth, bank = None, DetectorBank.load(bank_path)
-    config = RunConfig(mode=mode, particles=particles, seed=seed, sensing_range_m=world.sensing_range)
+    config = RunConfig(mode=mode, particles=particles, seed=seed, sensing_range_m=world.sensing_range).for_environment(world.environment)
     cfg = MapConfig(particles=particles, sensing_range=world.sensing_range, bounds=tuple(world.bounds))
     smap = SemanticMap(cfg, np.random.default_rng(seed))
     pipe = Pipeline(config, world.bounds, grounder=Grounder.load(), bank=bank,

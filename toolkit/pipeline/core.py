@@ -109,7 +109,7 @@ class Pipeline:
             mc = MapConfig(particles=config.particles, resample_threshold=config.resample_threshold,
                            sensing_range=self.sensing_range, bounds=self.bounds,
                            keyframe_stride=config.keyframe_stride, keyframe_capacity=config.keyframe_capacity,
-                           pose_window=config.pose_window, **(SCAN_MATCHED_ODOMETRY if config.scan_matching else {}))
+                           pose_window=config.pose_window, **(SCAN_MATCHED_ODOMETRY if config.scan_matches else {}))
             from ..mapping.streams import DecisionStreams
 
             # one stream per random decision (common random numbers): AP and EP differ only where maps do
@@ -122,7 +122,7 @@ class Pipeline:
         self.localize_with_map = localize_with_map
         self.robot_pose: Transform | None = None
         self.grid = grid or OccupancyGrid(self.bounds, grid_resolution_for(self.bounds))
-        self.scan_matcher = ScanMatcher() if config.scan_matching else None
+        self.scan_matcher = ScanMatcher() if config.scan_matches else None
         self.bumps: list[tuple[float, float]] = []  # shared with the executive (places it bumped into something)
         if policy is None:
             commitment = Commitment() if config.commitment else None
