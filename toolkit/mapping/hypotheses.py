@@ -12,6 +12,7 @@ independently, so together they hold the distribution.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -85,13 +86,18 @@ def prune(p: Particle, annotations) -> int:
     return len(drop)
 
 
-def ensure(p: Particle, annotations, grid: ExploredGrid, cfg: MapConfig, rng: np.random.Generator, robot_yaw: float) -> int:
-    """Sample hypotheses for the annotations this particle does not satisfy; return how many."""
+def ensure(p: Particle, annotations, grid: ExploredGrid, cfg: MapConfig,
+           rng: np.random.Generator | Callable[[], np.random.Generator], robot_yaw: float | Callable[[], float]) -> int:
+    """Sample hypotheses for the annotations this particle does not satisfy; return how many. ``rng`` and
+    ``robot_yaw`` may be given as functions, called once, when the first hypothesis is sampled."""
     made = 0
     ordered = [a for a in annotations if a.kind != AnnotationKind.EXISTS] + [a for a in annotations if a.kind == AnnotationKind.EXISTS]
+    got: tuple[np.random.Generator, float] | None = None
     for ann in ordered:
         if not satisfied(p, ann):
-            _sample(p, ann, grid, cfg, rng, robot_yaw)
+            if got is None:
+                got = (rng() if callable(rng) else rng, robot_yaw() if callable(robot_yaw) else robot_yaw)
+            _sample(p, ann, grid, cfg, got[0], got[1])
             made += 1
     return made
 

@@ -360,12 +360,14 @@ class MetricLayer:
         self.n_obs[j] = n + 1
 
     def _refresh(self, touched: list[int]) -> None:
-        est = self.isam.calculateEstimate()
+        # the estimates of the variables read, one by one: the same retraction of the same delta as the whole
+        # estimate, without retracting every pose of the window into a new Values each update
+        isam = self.isam
         if self.live >= 0:
-            last = est.atPose2(X(self.live))
+            last = isam.calculateEstimatePose2(X(self.live))
             self.last_est = np.array([last.x(), last.y(), last.theta()])
         for j in range(self.size):
-            p = est.atPoint2(L(j))
+            p = isam.calculateEstimatePoint2(L(j))
             self.mean[j, 0], self.mean[j, 1] = p[0], p[1]
         for j in set(touched):  # marginals cost ~0.1 ms each: refresh the ones observed now
             self.cov[j, :2, :2] = self.isam.marginalCovariance(L(j))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from functools import partial
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
@@ -31,6 +32,9 @@ from .visibility import ExploredGrid, View
 
 _LOG2PI = math.log(2 * math.pi)
 GIVE_UP_SLOT_LOGMISS = math.log(0.2)  # a container given up on keeps a fifth of its weight per give-up
+# by class index: a container (a slot inside it) or a support (a slot on it)
+_CONTAINER_CLASS = np.array([c in CONTAINERS for c in CLASS_NAMES])
+_SLOT_CLASS = np.array([c in CONTAINERS or c in SUPPORTS for c in CLASS_NAMES])
 
 
 def logsumexp(a: np.ndarray) -> float:
@@ -317,6 +321,7 @@ class SemanticMap:
         for key in groups:
             by_layer.setdefault(key[0], []).append(key)
         updates = 0
+        applied: list[tuple[tuple, MetricLayer, list[int]]] = []
         for lid, keys in by_layer.items():
             lay = layers[lid]
             keys.sort(key=lambda k: (len(k[1]) != 0, -len(groups[k])))  # an unchanged group keeps it
@@ -325,13 +330,16 @@ class SemanticMap:
                 targets[k] = lay.copy()
             for k in keys:
                 tl = targets[k]
-                idx = tl.apply(fo, k[1])
+                applied.append((k, tl, tl.apply(fo, k[1])))
                 updates += bool(k[1])
-                self._seen_negative_evidence(tl, fo, view, k[1], mapped_idx, groups[k], pre[lid])
-                for i in groups[k]:
-                    p = self.particles[i]
-                    p.layer = tl
-                    self._confirm_hypotheses(p, k[1], idx, sigs[i][1])
+        # each group's negative evidence reads and writes its own layer only, so all of them are asked of
+        # the view in one visibility pass (the same numbers as one pass per group, for the cost of one)
+        self._seen_negative_evidence(fo, view, [(tl, k[1], groups[k], pre[k[0]]) for k, tl, _idx in applied], mapped_idx)
+        for k, tl, idx in applied:
+            for i in groups[k]:
+                p = self.particles[i]
+                p.layer = tl
+                self._confirm_hypotheses(p, k[1], idx, sigs[i][1])
         t_metric = time.perf_counter()
 
         # 3. per particle: negative evidence on its hypotheses of mapped classes
@@ -463,9 +471,31 @@ class SemanticMap:
     def _expected_log_miss(self, vis: np.ndarray) -> np.ndarray:
         return np.log1p(-self.config.p_detect * vis)
 
-    def _seen_negative_evidence(self, lay: MetricLayer, fo, view: View, entries, mapped_idx, members, pre) -> None:
-        if not lay.size or not len(mapped_idx):
+    def _seen_negative_evidence(self, fo, view: View, groups: list[tuple[MetricLayer, tuple, list[int], dict]],
+                                mapped_idx: np.ndarray) -> None:
+        """Seen objects of mapped classes that should have been detected and were not, and their slots
+        (inside a container, on a support) that should have shown an object: per (layer, association)
+        group ``(layer, entries, members, layer likelihoods)``, each with its own layer, in one
+        visibility pass for all of them."""
+        if not len(mapped_idx):
             return
+        plans, parts = [], []
+        for lay, entries, members, pre in groups:
+            plan = self._seen_queries(lay, fo, entries, mapped_idx, pre)
+            if plan is not None:
+                plans.append((lay, members, plan))
+                parts += plan["parts"]
+        if not plans:
+            return
+        vis = iter(view.visibility_many(parts))
+        for lay, members, plan in plans:
+            self._seen_apply(lay, fo, view, members, mapped_idx, plan, [next(vis) for _ in plan["parts"]])
+
+    def _seen_queries(self, lay: MetricLayer, fo, entries, mapped_idx, pre) -> dict | None:
+        """What one group's negative evidence asks of the view: its landmarks of mapped classes not
+        detected now, and the points over its slots."""
+        if not lay.size:
+            return None
         corr_inv = inverse(pre["corr"])
         pts = apply_points(corr_inv, lay.mean)  # into the frame's believed map, where the camera pose lives
         sizes = lay.sizes()
@@ -478,25 +508,42 @@ class SemanticMap:
         # seen objects of mapped classes that should have been detected and were not
         cand = np.isin(classes, mapped_idx) & ~hit
         cand[len(cand) - sum(1 for e in entries if e[1] != Assoc.LANDMARK):] = False  # landmarks born this frame
-        if cand.any():
-            vis = view.visibility(pts[cand], half[cand])
-            miss = self._expected_log_miss(vis)
+        parts: list[tuple] = []
+        plan: dict = {"pts": pts, "sizes": sizes, "cand": cand if cand.any() else None, "parts": parts}
+        if plan["cand"] is not None:
+            parts.append((pts[cand], half[cand], None))
+        # slots (inside a container, on a support): would an object there have been seen?
+        slot_ok = _SLOT_CLASS[classes]
+        if slot_ok.any():
+            sp = pts[slot_ok].copy()
+            ext = sizes[slot_ok]
+            inside = _CONTAINER_CLASS[classes[slot_ok]]
+            sp[:, 2] = np.where(inside, sp[:, 2] - ext[:, 2] / 2 + 0.08, sp[:, 2] + ext[:, 2] / 2 + 0.06)
+            grid = slot_points(sp, ext[:, :2])
+            tol = np.repeat(np.where(inside, self.config.slot_occlusion_tolerance, self.config.occlusion_tolerance), grid.shape[1])
+            plan.update(slot_ok=slot_ok, ext=ext, n_slots=len(sp))
+            parts.append((grid.reshape(-1, 3), 0.06, tol))
+        else:
+            plan["slot_ok"] = None
+        return plan
+
+    def _seen_apply(self, lay: MetricLayer, fo, view: View, members, mapped_idx, plan: dict, vis: list[np.ndarray]) -> None:
+        """One group's negative evidence from the view's answers to ``_seen_queries``."""
+        pts, cand, slot_ok = plan["pts"], plan["cand"], plan["slot_ok"]
+        at = 0
+        if cand is not None:
+            seen = vis[at]
+            at += 1
+            miss = self._expected_log_miss(seen)
             lm = float(np.sum(miss))
             for i in members:
                 self.particles[i].log_w += lm
             # a miss where a real object would have been detected: evidence it is not real
-            lay.add_existence(np.nonzero(cand)[0], miss - np.log1p(-self.config.false_detection_rate * vis))
-        # slots (inside a container, on a support): would an object there have been seen?
-        slot_ok = np.array([CLASS_NAMES[c] in CONTAINERS or CLASS_NAMES[c] in SUPPORTS for c in classes])
-        if slot_ok.any():
-            sp = pts[slot_ok].copy()
-            ext = sizes[slot_ok]
-            inside = np.array([CLASS_NAMES[c] in CONTAINERS for c in classes[slot_ok]])
-            sp[:, 2] = np.where(inside, sp[:, 2] - ext[:, 2] / 2 + 0.08, sp[:, 2] + ext[:, 2] / 2 + 0.06)
-            grid = slot_points(sp, ext[:, :2])
-            tol = np.repeat(np.where(inside, self.config.slot_occlusion_tolerance, self.config.occlusion_tolerance), grid.shape[1])
-            vis = view.visibility(grid.reshape(-1, 3), 0.06, tolerance=tol).reshape(len(sp), -1).mean(axis=1)
-            miss = self._expected_log_miss(vis)
+            lay.add_existence(np.nonzero(cand)[0], miss - np.log1p(-self.config.false_detection_rate * seen))
+        if slot_ok is not None:
+            ext = plan["ext"]
+            v = vis[at].reshape(plan["n_slots"], -1).mean(axis=1)
+            miss = self._expected_log_miss(v)
             rows = np.nonzero(slot_ok)[0]
             upd = np.broadcast_to(miss[:, None], (len(rows), len(mapped_idx))).copy()
             # a detection of class c inside the slot this frame: c did not escape detection there
@@ -569,9 +616,14 @@ class SemanticMap:
         event = self._next_event()
         for i, p in enumerate(self.particles):
             hyp.prune(p, self.annotations)
-            yaw = self.robot_pose(i).yaw
-            if hyp.ensure(p, self.annotations, self.grid, self.config, self.streams.rng("hypothesis", *event, i), yaw):
+            # the particle's stream and the robot's heading only when it has a hypothesis to sample (most
+            # frames none has): building a generator per particle per frame cost ~0.05 ms each
+            if hyp.ensure(p, self.annotations, self.grid, self.config, partial(self.streams.rng, "hypothesis", *event, i),
+                          partial(self._robot_yaw, i)):
                 p.follow_parents(self.config.slot_sigma_xy)
+
+    def _robot_yaw(self, i: int) -> float:
+        return self.robot_pose(i).yaw
 
     def _next_event(self) -> tuple[int, int]:
         """(map frame, decision group within the frame): the first part of every decision's key."""

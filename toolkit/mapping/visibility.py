@@ -6,6 +6,8 @@ explored-space grid behind the prior over unexplored free space.
 
 from __future__ import annotations
 
+from typing import Sequence
+
 import numpy as np
 
 from ..messages import Frame
@@ -36,14 +38,41 @@ class View:
         of the sensing range, and linearly from ``full_pixels`` down to ``min_pixels`` of apparent
         size, where detectors miss small objects.
         """
-        pts = np.asarray(pts, dtype=float).reshape(-1, 3)
-        n = len(pts)
-        out = np.zeros(n)
-        if n == 0:
-            return out
-        half = np.broadcast_to(np.asarray(half, dtype=float), (n,))
+        return self.visibility_many([(pts, half, tolerance)], min_pixels=min_pixels)[0]
+
+    def visibility_many(self, parts: Sequence[tuple[np.ndarray, np.ndarray | float, np.ndarray | float | None]], *,
+                        min_pixels: float | None = None) -> list[np.ndarray]:
+        """``visibility`` of several point sets, each ``(pts, half, tolerance)``, in one pass: the same
+        numbers as one call per set (every step is per point; each set's camera transform is its own
+        product, as a call of its own computes it), for the cost of one call."""
         cfg = self.cfg
-        pc = pts @ self.rot.T + self.trans
+        tol_default = cfg.occlusion_tolerance
+        pts_l, pc_l, half_l, tol_l, sizes = [], [], [], [], []
+        for pts, half, tolerance in parts:
+            pts = np.asarray(pts, dtype=float).reshape(-1, 3)
+            n = len(pts)
+            sizes.append(n)
+            if n == 0:
+                continue
+            pts_l.append(pts)
+            pc_l.append(pts @ self.rot.T + self.trans)
+            half_l.append(np.broadcast_to(np.asarray(half, dtype=float), (n,)))
+            tol_l.append(np.broadcast_to(np.asarray(tol_default if tolerance is None else tolerance, dtype=float), (n,)))
+        total = sum(sizes)
+        out = np.zeros(total)
+        if total:
+            one = len(pts_l) == 1
+            self._visibility(out, pts_l[0] if one else np.concatenate(pts_l), pc_l[0] if one else np.concatenate(pc_l),
+                             half_l[0] if one else np.concatenate(half_l), tol_l[0] if one else np.concatenate(tol_l),
+                             cfg.min_pixels if min_pixels is None else min_pixels)
+        if len(sizes) == 1:
+            return [out]
+        ends = np.cumsum(sizes)
+        return [out[e - n:e] for n, e in zip(sizes, ends)]
+
+    def _visibility(self, out: np.ndarray, pts: np.ndarray, pc: np.ndarray, half: np.ndarray, tol: np.ndarray,
+                    mp: float) -> None:
+        cfg = self.cfg
         z = pc[:, 2]
         ok = z > 0.1
         zs = np.where(ok, z, 1.0)
@@ -54,7 +83,6 @@ class View:
         rng = np.linalg.norm(pts - self.cam_pos, axis=1)
         r = cfg.sensing_range
         ok &= rng <= r
-        mp = cfg.min_pixels if min_pixels is None else min_pixels
         size_px = self.fx * 2.0 * half / zs
         if mp > 0:
             ok &= size_px >= mp
@@ -66,13 +94,11 @@ class View:
             patch = np.stack([self.depth[vi + dv, ui + du] for dv in (-1, 0, 1) for du in (-1, 0, 1)], axis=1)
             patch = np.where(patch > 0, patch, np.inf)  # no return: nothing in front
             d = np.median(patch, axis=1)
-            tol = np.broadcast_to(np.asarray(cfg.occlusion_tolerance if tolerance is None else tolerance, dtype=float), (n,))
             occluded = d < z[idx] - half[idx] - tol[idx]
             idx = idx[~occluded]
         out[idx] = np.clip((r - rng[idx]) / (0.2 * r), 0.0, 1.0)
         if mp > 0 and cfg.full_pixels > mp:  # small on the image: a detector finds it less surely
             out[idx] *= np.clip((size_px[idx] - mp) / (cfg.full_pixels - mp), 0.0, 1.0)
-        return out
 
 
 class ExploredGrid:

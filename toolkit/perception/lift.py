@@ -218,9 +218,9 @@ class Lifter:
         perp = np.array([-u[1], u[0]])
         s = rel @ u
         t = rel @ perp
-        s_near, s_far = np.percentile(s, 5), np.percentile(s, 95)
-        t_lo, t_hi = np.percentile(t, 5), np.percentile(t, 95)
-        z_lo, z_hi = np.percentile(obj[:, 2], 3), np.percentile(obj[:, 2], 97)
+        # one percentile call per array (each quantile is computed as a call of its own computes it)
+        (s_near, t_lo), (s_far, t_hi) = np.percentile(np.stack([s, t]), [5, 95], axis=1)
+        z_lo, z_hi = np.percentile(obj[:, 2], [3, 97])
         if cls is not None and not cls.resizable:
             depth_prior = min(cls.size[0], cls.size[1])
             height = cls.size[2]
