@@ -243,6 +243,53 @@ def test_a_new_command_goes_out_at_once_with_its_latency_and_within_the_limits(m
     assert gate.set(0.5, 0.0) is None and sent[-1][1:] == (0.0, 0.0)  # stopped: nothing but the final zeros
 
 
+def test_the_robot_clock_runs_on_from_the_least_delayed_clock_message(monkeypatch):
+    """A /clock that reaches the pipeline late (the simulated robot sends the ones due while it rendered a
+    frame after that frame) must not set the robot clock back: it runs on from the least delayed of the
+    last quarter second; the rate comes from such anchors too, so a late one at either end does not skew it."""
+    import toolkit.live.frames as frames
+
+    wall = [100.0]
+    monkeypatch.setattr(frames.time, "monotonic", lambda: wall[0])
+    c = Codec()
+
+    def run(rate: float, late_ms) -> tuple[Latest, list[float]]:
+        L = Latest(c)
+        errors = []
+        for k in range(int(150 * rate)):  # 50 Hz of robot time, 3 s of wall time
+            stamp = T0 + k * 20 * MS
+            true_wall = 100.0 + k * 0.020 / rate
+            wall[0] = true_wall + late_ms(k) / 1e3  # when it arrives
+            L.on_message(TOPIC_CLOCK, c.encode(c.clock(stamp), CLOCK))
+            wall[0] += 0.002  # a read of the clock 2 ms later: the true robot clock is then stamp + (late + 2 ms) * rate
+            errors.append((L.now_ns() - stamp) / 1e6 - (late_ms(k) + 2.0) * rate)
+        return L, errors
+
+    # every third /clock 25 ms late, the others on time (within 0.1 ms)
+    L, err = run(1.0, lambda k: 25.0 if k % 3 == 1 else 0.1 * (k % 2))
+    assert L.rate == pytest.approx(1.0, abs=1e-3)
+    assert max(abs(e) for e in err[50:]) < 0.5  # ms; the newest message's line would be 25 ms behind
+    L, err = run(2.0, lambda k: 30.0 if k % 4 == 2 else 0.0)  # twice as fast as the wall clock (--rate 2)
+    assert L.rate == pytest.approx(2.0, abs=2e-3)
+    assert max(abs(e) for e in err[200:]) < 0.5  # once the rate is known (after a second)
+    # this process stalled for 1.3 s: the /clocks sent meanwhile arrive at once, then on time again; the
+    # rate between the anchors around the stall is far off and not taken, so the clock stays on the robot's
+    L = Latest(c)
+    errors = []
+    for k in range(400):
+        stamp = T0 + k * 20 * MS
+        true_wall = 100.0 + k * 0.020
+        wall[0] = max(true_wall, 102.3) if 50 <= k <= 115 else true_wall
+        L.on_message(TOPIC_CLOCK, c.encode(c.clock(stamp), CLOCK))
+        if k > 115:
+            errors.append((L.now_ns() - stamp) / 1e6)
+    assert L.rate == pytest.approx(1.0, abs=1e-3) and max(abs(e) for e in errors) < 0.5
+    # a robot clock that jumps back (restarted without its state): counted, and the clock follows at once
+    stamp = T0 - 10_000 * MS
+    L.on_message(TOPIC_CLOCK, c.encode(c.clock(stamp), CLOCK))
+    assert L.counters.bad.get("clock_jump") == 1 and L.now_ns() == stamp
+
+
 def test_live_decode_is_the_ingest_decode_with_the_pixels_viewing_the_received_bytes():
     """One decoding path: ``Codec.decode`` is the typestore's CDR deserializer, as the ingest runs it
     (on the bytes as they are), fed a view of the received bytes, so an image's pixels are a numpy

@@ -39,6 +39,7 @@ from .topics import BOOL, CLOCK, TOPIC_CLOCK, TOPIC_ESTOP
 POLICY = SyncPolicy()
 FUTURE_NS = 2_000_000_000
 CLOCK_JUMP_NS = 1_000_000_000
+CLOCK_WINDOW_S = 0.25  # wall seconds of /clock messages the robot clock is anchored in (the least delayed of them)
 TF_KEEP_NS = 5_000_000_000
 SUBSCRIBED = {TOPIC_CLOCK: CLOCK, TOPIC_RGB: IMAGE, TOPIC_DEPTH: IMAGE, TOPIC_INFO: CAMERA_INFO, TOPIC_ODOM: ODOMETRY,
               TOPIC_SCAN: SCAN, TOPIC_TF: TF, TOPIC_TF_STATIC: TF, TOPIC_WORLD: STRING, TOPIC_INSTRUCTION: STRING,
@@ -103,10 +104,15 @@ class Latest:
         self.on_raw = on_raw  # (topic, msgtype, data, msg) of every message that decoded: the recorder
         self.lock = threading.Condition()
         self.counters = Counters()
-        self.clock_ns: int | None = None
+        self.clock_ns: int | None = None  # the newest /clock
         self._clock_wall = 0.0
         self._rate = 1.0
         self._rate_ref: tuple[int, float] | None = None
+        self._rate_new: float | None = None  # a rate estimate far from the rate, taken if the next agrees
+        # the /clock messages of the last CLOCK_WINDOW_S (stamp, wall time received) and the one of them
+        # that came with the least delay (``_ref``): the robot clock runs on from it
+        self._clocks: deque[tuple[int, float]] = deque(maxlen=256)
+        self._ref: tuple[int, float] | None = None
         self.tf: dict[str, tuple[str, Series]] = {}
         self.tf_static: dict[str, tuple[str, list[float]]] = {}
         self._static_edges: dict | None = None  # tf_static as TfBuffer edges, until the next /tf_static
@@ -135,15 +141,23 @@ class Latest:
 
     # -- the robot clock ------------------------------------------------------------------------------
     def now_ns(self) -> int | None:
-        """The robot clock now: the newest /clock, run on at the rate it has been advancing; None
-        before any /clock (a robot without simulated time is on the wall clock: ``_now_locked``)."""
+        """The robot clock now: the /clock of the last ``CLOCK_WINDOW_S`` that arrived with the least
+        delay, run on at the rate the clock has been advancing; None before any /clock (a robot without
+        simulated time is on the wall clock: ``_now_locked``).
+
+        Not simply the newest /clock: a /clock can reach us late (the simulated robot sends the ones that
+        fell due while it rendered a camera frame after that frame, 15-30 ms late), and run on from the
+        newest the clock read that much behind, so a frame's age when taken and its latency read short
+        (by 9-12 ms and 5-7 ms on average in ``bench.live_latency``'s runs). A /clock cannot arrive
+        early, so the least delayed is the best anchor."""
         with self.lock:
             return None if self.clock_ns is None else self._now_locked()
 
     def _now_locked(self) -> int:
         if self.clock_ns is None:
             return time.time_ns()
-        return self.clock_ns + int((time.monotonic() - self._clock_wall) * self._rate * 1e9)
+        ns, wall = self._ref if self._ref is not None else (self.clock_ns, self._clock_wall)
+        return ns + int((time.monotonic() - wall) * self._rate * 1e9)
 
     @property
     def rate(self) -> float:
@@ -155,13 +169,28 @@ class Latest:
             self._count(self.counters.bad, "clock_jump")
             self._reset_streams()
         self.clock_ns, self._clock_wall = ns, wall
-        if self._rate_ref is None or ns < self._rate_ref[0]:
-            self._rate_ref = (ns, wall)
-        elif wall - self._rate_ref[1] >= 1.0:
-            r = (ns - self._rate_ref[0]) / 1e9 / (wall - self._rate_ref[1])
+        clocks = self._clocks
+        clocks.append((ns, wall))
+        while clocks[0][1] < wall - CLOCK_WINDOW_S:
+            clocks.popleft()
+        rate = self._rate * 1e9
+        self._ref = max(clocks, key=lambda c: c[0] - c[1] * rate)  # the least delayed: the furthest ahead
+        # the rate between two such anchors at least a second apart. An anchor just after a stall (of this
+        # process or the robot's: the /clocks queued meanwhile arrive at once, all late) can be far off, and
+        # so the rate between it and the next: a new rate within 5 % of the old is taken at once, any other
+        # once the next estimate agrees with it (a robot restarted at another --rate)
+        ref = self._ref
+        if self._rate_ref is None or ref[0] < self._rate_ref[0]:
+            self._rate_ref = ref
+        elif ref[1] - self._rate_ref[1] >= 1.0:
+            r = (ref[0] - self._rate_ref[0]) / 1e9 / (ref[1] - self._rate_ref[1])
             if r > 0:
-                self._rate = r
-            self._rate_ref = (ns, wall)
+                pending = self._rate_new
+                if abs(r - self._rate) <= 0.05 * self._rate or (pending is not None and abs(r - pending) <= 0.01 * r):
+                    self._rate, self._rate_new = r, None
+                else:
+                    self._rate_new = r
+            self._rate_ref = ref
 
     def _reset_streams(self) -> None:
         self.tf.clear()
@@ -169,7 +198,9 @@ class Latest:
         self.scans.clear()
         self.depths.clear()
         self.rgb, self.rgb_taken, self.camera_ns, self.odom_ns = None, True, None, None
-        self._rate_ref = None
+        self._rate_ref = self._rate_new = None
+        self._clocks.clear()
+        self._ref = None
 
     # -- messages -------------------------------------------------------------------------------------
     def on_message(self, topic: str, data: bytes) -> None:

@@ -126,7 +126,7 @@ def tail_breakdown(cycles: list[CycleTiming], share: float = 0.1) -> dict[str, A
     slow = sorted(done, key=lambda c: c.latency_s or 0.0)[-max(1, int(len(done) * share)):]
 
     def means(cs: list[CycleTiming]) -> dict[str, float]:
-        m = {"latency_s": float(np.mean([c.latency_s for c in cs])), "age_s": float(np.mean([c.age_s or 0.0 for c in cs])),
+        m = {"latency_s": float(np.mean([c.latency_s or 0.0 for c in cs])), "age_s": float(np.mean([c.age_s or 0.0 for c in cs])),
              "step_s": float(np.mean([c.step_s for c in cs])), "step_cpu_s": float(np.mean([c.step_cpu_s for c in cs]))}
         for name in sorted({k for c in cs for k, _v in c.stages_s}):
             m[f"stage_{name}_s"] = float(np.mean([dict(c.stages_s).get(name, 0.0) for c in cs]))
