@@ -45,3 +45,24 @@ def test_an_extra_detection_leaves_the_other_decisions_alone_with_decision_strea
     shifted = _ball_hypotheses(SequentialStreams(np.random.default_rng(0)), False) != \
         _ball_hypotheses(SequentialStreams(np.random.default_rng(0)), True)
     assert shifted
+
+
+def test_a_decision_draw_is_numpys_seed_sequence_bit_for_bit():
+    """``DecisionStreams.uniform`` mixes the key in Python, keeping the pool after the key's leading part:
+    its draws must be those of ``SeedSequence(seed, spawn_key=(kind, *key))`` exactly, whatever the order of
+    the draws, the size of the seed and key words (several 32-bit words each) or the prefixes kept."""
+    from toolkit.mapping.streams import KINDS
+
+    def numpy_draw(seed, kind, key):
+        s = np.random.SeedSequence(seed, spawn_key=(KINDS[kind],) + key).generate_state(1, np.uint64)[0]
+        return float(int(s) >> 11) / float(1 << 53)
+
+    rng = np.random.default_rng(11)
+    values = [0, 1, 3, 255, 2**31, 2**32 - 1, 2**32, 2**40 + 1, 2**64 + 7]
+    for seed in [0, 1, 7, 2**32 + 5, 2**70 + 3, 2**130 + 11, int(rng.integers(0, 2**63))]:
+        s = DecisionStreams(seed)
+        s.PREFIXES_KEPT = 8  # the kept pools are dropped and rebuilt along the way
+        keys = [(str(rng.choice(list(KINDS))), tuple(int(v) for v in rng.choice(values, size=rng.integers(0, 7)))) for _ in range(60)]
+        keys += [("associate", (5, 2, i, c, o)) for i in range(3) for c in range(2) for o in range(2)]  # shared prefixes
+        for kind, key in keys + keys[::-1]:
+            assert s.uniform(kind, *key).hex() == numpy_draw(seed, kind, key).hex(), (seed, kind, key)
