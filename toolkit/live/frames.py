@@ -40,6 +40,7 @@ POLICY = SyncPolicy()
 FUTURE_NS = 2_000_000_000
 CLOCK_JUMP_NS = 1_000_000_000
 CLOCK_WINDOW_S = 0.25  # wall seconds of /clock messages the robot clock is anchored in (the least delayed of them)
+CLOCKS_KEPT = 32
 TF_KEEP_NS = 5_000_000_000
 SUBSCRIBED = {TOPIC_CLOCK: CLOCK, TOPIC_RGB: IMAGE, TOPIC_DEPTH: IMAGE, TOPIC_INFO: CAMERA_INFO, TOPIC_ODOM: ODOMETRY,
               TOPIC_SCAN: SCAN, TOPIC_TF: TF, TOPIC_TF_STATIC: TF, TOPIC_WORLD: STRING, TOPIC_INSTRUCTION: STRING,
@@ -109,9 +110,10 @@ class Latest:
         self._rate = 1.0
         self._rate_ref: tuple[int, float] | None = None
         self._rate_new: float | None = None  # a rate estimate far from the rate, taken if the next agrees
-        # the /clock messages of the last CLOCK_WINDOW_S (stamp, wall time received) and the one of them
-        # that came with the least delay (``_ref``): the robot clock runs on from it
-        self._clocks: deque[tuple[int, float]] = deque(maxlen=256)
+        # the /clock messages of the last CLOCK_WINDOW_S (stamp, wall time received; at most CLOCKS_KEPT: 50 Hz
+        # of robot time at --rate 2 is 25, and a burst after a stall needs no more) and the one of them that
+        # came with the least delay (``_ref``): the robot clock runs on from it
+        self._clocks: deque[tuple[int, float]] = deque(maxlen=CLOCKS_KEPT)
         self._ref: tuple[int, float] | None = None
         self.tf: dict[str, tuple[str, Series]] = {}
         self.tf_static: dict[str, tuple[str, list[float]]] = {}
