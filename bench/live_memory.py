@@ -31,6 +31,19 @@ TASKS = ("go to the chair", "go to the box", "pick up the crackers box inside th
 TASK_CYCLES = 60  # a task that has not ended by then makes way for the next (the soak keeps moving)
 
 
+def next_task(pipe, sim, task, k: int):
+    """The soak's rotation: ``task`` while it has cycles left, else the ``k``-th of ``TASKS`` instructed
+    now; returns the task and the next ``k``."""
+    from toolkit.live.node import TaskState
+    from toolkit.replay.metrics import TaskRecord
+
+    if task is not None and task.record.cycles < TASK_CYCLES:
+        return task, k
+    text = TASKS[k % len(TASKS)]
+    pipe.instruct(text, sim.clock_ns)
+    return TaskState(text, TaskRecord(text), sim.clock_ns), k + 1
+
+
 def rss_mb() -> float:
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * 4096 / 1e6
@@ -45,10 +58,9 @@ def pose_nodes(pipe) -> tuple[int, int, int]:
 
 def run(window: int, cycles: int, keyframes: int, heap: bool = False) -> dict:
     from toolkit.config import RunConfig
-    from toolkit.live.node import TaskState, decide, make_pipeline
+    from toolkit.live.node import decide, make_pipeline
     from toolkit.planning.controller import Controller
     from toolkit.planning.executive import Executive
-    from toolkit.replay.metrics import TaskRecord
     from toolkit.sim.simulator import Simulator
     from toolkit.sim.world import load_world
 
@@ -64,11 +76,7 @@ def run(window: int, cycles: int, keyframes: int, heap: bool = False) -> dict:
         tracemalloc.start()
     try:
         for c in range(cycles):
-            if task is None or task.record.cycles >= TASK_CYCLES:
-                text = TASKS[k % len(TASKS)]
-                k += 1
-                pipe.instruct(text, sim.clock_ns)
-                task = TaskState(text, TaskRecord(text), sim.clock_ns)
+            task, k = next_task(pipe, sim, task, k)
             frame = sim.frame()
             w0, c0 = time.perf_counter(), time.process_time()
             res = pipe.step(frame)

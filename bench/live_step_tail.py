@@ -78,12 +78,11 @@ def main(argv=None) -> int:
     if args.cycles < 30:
         print("live_step_tail: error: --cycles must be at least 30", file=sys.stderr)
         return 2
-    from bench.live_memory import TASK_CYCLES, TASKS
+    from bench.live_memory import next_task
     from toolkit.config import RunConfig
-    from toolkit.live.node import TaskState, decide, make_pipeline, map_upkeep
+    from toolkit.live.node import decide, make_pipeline, map_upkeep
     from toolkit.planning.controller import Controller
     from toolkit.planning.executive import Executive
-    from toolkit.replay.metrics import TaskRecord
     from toolkit.sim.simulator import Simulator
     from toolkit.sim.world import load_world
 
@@ -103,11 +102,7 @@ def main(argv=None) -> int:
     k = 0
     t0, c0 = time.monotonic(), time.process_time()
     for _ in range(args.cycles):
-        if task is None or task.record.cycles >= TASK_CYCLES:
-            text = TASKS[k % len(TASKS)]
-            k += 1
-            pipe.instruct(text, sim.clock_ns)
-            task = TaskState(text, TaskRecord(text), sim.clock_ns)
+        task, k = next_task(pipe, sim, task, k)
         frame = sim.frame()
         tc = time.thread_time()
         res = pipe.step(frame)
