@@ -104,9 +104,12 @@ def goal_near(target: WorldObject, robot_xy: tuple[float, float], grid: Occupanc
                     if reach[cell] < 0:
                         continue
                     d = float(reach[cell]) * grid.resolution
-            clear = grid is None or walls is None or in_sight(grid, walls, (gx, gy), (tx, ty), near)
             gap = min((math.hypot(gx - ax, gy - ay) for ax, ay in avoid), default=math.inf)
-            if gap < AVOID_RADIUS_M:
+            tried = gap < AVOID_RADIUS_M
+            # the line of sight is traced only where it decides something: a sight pass, or a tried spot's rank
+            clear = (grid is None or walls is None or not (sight or tried)
+                     or in_sight(grid, walls, (gx, gy), (tx, ty), near))
+            if tried:
                 # every usable spot may have been tried: then the one farthest from all tried (in sight
                 # first), so the robot goes round the target instead of standing where it failed
                 key = (clear, gap, -d)
