@@ -52,3 +52,29 @@ def test_refuted_hypothesis_is_resampled_into_unexplored_space():
     cell = m.grid
     ij = np.argmin(np.linalg.norm(cell.centres[:, :2] - q[0].mean[:2], axis=1))
     assert not cell.observed[ij]
+
+
+def test_a_class_found_less_reliably_loses_less_per_miss():
+    """set_detection: the running detectors' measured recall; a miss of the ball weighs log(1 - p v)."""
+    ahead = [(2.0, 0.0, 0.06), (-2.0, 0.0, 0.06)]
+    full = _map_with_ball_hypotheses(ahead)
+    full.observe(make_frame(0, 0, 0, 0), [], {"ball"})
+    weak = _map_with_ball_hypotheses(ahead)
+    weak.set_detection({"ball": 0.4, "box": 0.99})
+    weak.observe(make_frame(0, 0, 0, 0), [], {"ball"})
+    lost_full = full.particles[0].predicted[0].logmiss
+    lost_weak = weak.particles[0].predicted[0].logmiss
+    assert lost_full < lost_weak < 0  # still evidence, less of it
+    assert np.isclose(lost_weak / lost_full, np.log1p(-0.4) / np.log1p(-0.85), rtol=0.05)  # fully in view here
+    capped = _map_with_ball_hypotheses(ahead)
+    capped.set_detection({"ball": 0.99})  # no detector is trusted more than MapConfig.p_detect
+    capped.observe(make_frame(0, 0, 0, 0), [], {"ball"})
+    assert np.isclose(capped.particles[0].predicted[0].logmiss, lost_full)
+
+
+def test_set_detection_refuses_a_probability_outside_0_1():
+    import pytest
+
+    m = _map_with_ball_hypotheses([(2.0, 0.0, 0.06)])
+    with pytest.raises(ValueError, match="ball"):
+        m.set_detection({"ball": 1.5})

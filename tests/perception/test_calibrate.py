@@ -45,6 +45,11 @@ def test_score_class_fits_on_the_operating_threshold():
     s = score_class(dets, gts, recall_threshold=0.3)
     assert s.calibration.n == 90
     assert s.calibration.p_true(0.9) > 0.9 and s.calibration.p_true(0.35) < 0.2
+    assert s.calibration.recall == pytest.approx(1.0)  # at 0.3 every ball is found
+    high = score_class(dets, gts, recall_threshold=0.6)  # the 0.5 ones are missed at 0.6: half the balls
+    assert high.recall == pytest.approx(0.5) and high.calibration.recall == pytest.approx(0.5)
+    few = score_class(dets[:5], gts[:5], recall_threshold=0.3)  # 5 objects: too few to measure a recall
+    assert few.calibration.recall is None
 
 
 def test_bank_loads_saves_and_applies_calibrations(tmp_path):
@@ -73,6 +78,31 @@ def test_bank_loads_saves_and_applies_calibrations(tmp_path):
         assert d.evidence == pytest.approx(max(0.0, cal.evidence(d.score)) if on_border else cal.evidence(d.score))
     bank.save(tmp_path / "copy.yaml")
     assert DetectorBank.load(tmp_path / "copy.yaml").get("ball").calibration["ball"] == cal
+    assert bank.detection_probability(["ball"]) == {}  # no recall measured: the map keeps its own
+
+
+def test_detection_probability_is_the_union_of_the_running_detectors_recalls(tmp_path):
+    import torch
+
+    from toolkit.perception.model import NetSpec, TinyDet, export_onnx
+
+    torch.manual_seed(0)
+    for n in ("ball", "general"):
+        export_onnx(TinyDet(NetSpec(2 if n == "general" else 1, 0.5)).eval(), tmp_path / f"{n}.onnx")
+    (tmp_path / "bank.yaml").write_text(
+        "format: aptk-detector-bank/1\n"
+        "detectors:\n"
+        "  - {name: ball, model: ball.onnx, classes: [ball],\n"
+        "     calibration: {ball: {a: 2.0, b: -0.5, base_rate: 0.8, n: 100, recall: 0.8}}}\n"
+        "  - {name: general, model: general.onnx, classes: [ball, mug],\n"
+        "     calibration: {ball: {a: 1, b: 0, base_rate: 0.5, n: 50, recall: 0.5}, mug: {a: 1, b: 0, base_rate: 0.5}}}\n")
+    bank = DetectorBank.load(tmp_path)
+    assert bank.get("ball").calibration["ball"].recall == 0.8
+    assert bank.detection_probability(["ball"]) == pytest.approx({"ball": 0.8})
+    assert bank.detection_probability(["general"]) == pytest.approx({"ball": 0.5})  # the mug: not measured
+    assert bank.detection_probability(["ball", "general"]) == pytest.approx({"ball": 1 - 0.2 * 0.5})
+    bank.save(tmp_path / "copy.yaml")
+    assert DetectorBank.load(tmp_path / "copy.yaml").get("general").calibration["ball"].recall == 0.5
 
 
 @pytest.mark.parametrize("cal, message", [
@@ -80,6 +110,8 @@ def test_bank_loads_saves_and_applies_calibrations(tmp_path):
     ("{ball: {a: 1, b: 0}}", "needs numbers"),
     ("{ball: {a: 1, b: 0, base_rate: 1.5}}", "base_rate must be in"),
     ("[1, 2]", "must map class names"),
+    ("{ball: {a: 1, b: 0, base_rate: 0.5, recall: 1.2}}", "recall must be in"),
+    ("{ball: {a: 1, b: 0, base_rate: 0.5, recall: high}}", "recall must be a number"),
 ])
 def test_bad_calibrations_name_the_problem(tmp_path, cal, message):
     (tmp_path / "bank.yaml").write_text(

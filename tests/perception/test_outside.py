@@ -191,9 +191,11 @@ def test_cli_eval_reports_the_outside_set_and_records_calibrations_fitted_elsewh
     rc = main(["perception", "eval", "--bank", str(out / "bank.yaml"), "--smoke", "--outside", str(folder), "--record"])
     assert rc == 0
     text = capsys.readouterr().out
-    assert "out-of-generator set outside" in text and "calibrations fitted on smoke-calib" in text
+    assert "out-of-generator set outside" in text and "operating thresholds picked on smoke-calib " in text
+    assert "calibrations fitted on smoke-calib-default " in text  # not on the set the thresholds were picked on
     meta = json.loads((out / "ball.json").read_text())
-    assert meta["metrics"]["calibration_data"]["name"] == "smoke-calib" and "outside" in meta["metrics"]
+    assert meta["metrics"]["calibration_data"]["name"] == "smoke-calib-default" and "outside" in meta["metrics"]
+    assert meta["metrics"]["thresholds_data"]["name"] == "smoke-calib"
     meta = json.loads((out / "general.json").read_text())
     assert set(meta["metrics"]["outside"]["per_class"]) == set(GENERAL_CLASSES)
     from toolkit.perception.report import THRESHOLD_GRID

@@ -66,6 +66,9 @@ class FakeBank:
     def size_evidence(self, det, log_ratio):
         return 0.0
 
+    def detection_probability(self, names):
+        return {n: 0.7 for n in names}
+
     def close(self):
         self.closed = True
 
@@ -86,6 +89,7 @@ class FakeMap:
         self.reanalyzed = []
         self.given_up = []
         self.structure_notes = 0
+        self.detection: list[dict] = []  # every set_detection call
         self.pose = Transform()
 
     def predict(self, odom_pose, stamp_ns):
@@ -109,6 +113,9 @@ class FakeMap:
 
     def note_structure(self, walls, bounds, resolution):
         self.structure_notes += 1
+
+    def set_detection(self, p_by_class):
+        self.detection.append(dict(p_by_class))
 
     def effective_sample_size(self):
         return 2.0

@@ -27,6 +27,7 @@ def test_ap_runs_only_the_instruction_detectors_and_ep_runs_all():
     p, bank, m = make("ap")
     r = p.instruct("retrieve the ball inside the box", 0)
     assert r.detectors == ("ball", "box") and r.mapped_classes == {"ball", "box"}
+    assert m.detection == [{"ball": 0.7, "box": 0.7}]  # the map is told how reliably they find each class
     assert [str(a) for a in m.annotations] == ["exists(ball)", "inside(ball, box)"]
     res = p.step(frame())
     assert bank.calls[-1] == ("ball", "box")
@@ -68,6 +69,8 @@ def test_second_instruction_reanalyzes_past_frames_with_only_the_new_detectors_i
     assert r.reanalysis_s == 0.25 and p.reanalysis_s == 0.25
     assert m.reanalyzed == [("crackers_box",)] * 3
     assert r.detectors == ("box", "crackers_box")
+    # the past frames are re-analysed with the crackers box detector alone, the next ones with both
+    assert m.detection[1:] == [{"crackers_box": 0.7}, {"box": 0.7, "crackers_box": 0.7}]
 
     e, _, em = make("ep")
     e.instruct("retrieve the ball inside the box", 0)

@@ -82,6 +82,10 @@ class TruthBank:
     def size_evidence(self, det: Detection, log_ratio: float) -> float:
         return 0.0  # oracle boxes carry no calibration
 
+    def detection_probability(self, names: Sequence[str]) -> dict[str, float]:
+        """None measured: the truth finds every object it shows, so the map keeps its own detection probability."""
+        return {}
+
     def close(self) -> None:
         return None
 

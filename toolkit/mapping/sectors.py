@@ -22,7 +22,7 @@ def sector_of(cam_xy, pts_xy: np.ndarray, sectors: int) -> np.ndarray:
     return (np.floor((ang + math.pi) / (2 * math.pi / sectors)).astype(np.int64)) % sectors
 
 
-def capped_add(state: np.ndarray, upd: np.ndarray, cap: float) -> tuple[np.ndarray, np.ndarray]:
+def capped_add(state: np.ndarray, upd: np.ndarray, cap: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(new state, the change actually added) for log-miss ``upd`` (<= 0) added to ``state`` floored at ``cap``."""
     new = np.maximum(state + upd, np.minimum(state, cap))
     return new, new - state

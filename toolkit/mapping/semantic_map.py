@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import time
 from functools import partial
-from typing import Callable, Iterable, Sequence
+from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 from scipy.special import gammaincinv
@@ -80,6 +80,9 @@ def suppress_duplicates(obs: list[Observation3D], fraction: float) -> list[Obser
     return kept
 
 
+MIN_P_DETECT = 0.05  # a detection probability below this is taken as this (misses stay finite evidence)
+
+
 class SemanticMap:
     """A distribution over world models; see ``docs/mapping.md``.
 
@@ -102,6 +105,7 @@ class SemanticMap:
         self.annotations: list[Annotation] = []
         self.warnings: list[str] = []
         self.mapped: set[str] = set()  # every class mapped so far
+        self._p_detect = np.full(len(CLASS_NAMES), cfg.p_detect)  # per class: set_detection
         self._odom: Transform | None = None
         self._odom_stamp = -1
         self._believed_offset: np.ndarray | None = None  # map <- odom as the frames believe it
@@ -114,6 +118,20 @@ class SemanticMap:
         self.last_stats: dict[str, float] = {}
 
     # -- inputs --------------------------------------------------------------------------------
+    def set_detection(self, p_by_class: Mapping[str, float]) -> None:
+        """How likely the detectors now running find a visible object, per class (their measured recall at
+        their operating thresholds: ``DetectorBank.detection_probability``). The map trusts no detector more
+        than ``MapConfig.p_detect``, which classes not named keep; a miss of a class found less reliably is
+        weaker evidence against it (and the spot's false-detection rate scales with it, so a repeated
+        detection is worth the same)."""
+        p = np.full(len(CLASS_NAMES), self.config.p_detect)
+        for c, v in p_by_class.items():
+            if c in BY_NAME:
+                if not (math.isfinite(v) and 0.0 <= v <= 1.0):
+                    raise ValueError(f"detection probability of {c} must be in [0, 1], got {v!r}")
+                p[CLASS_NAMES.index(c)] = min(self.config.p_detect, max(v, MIN_P_DETECT))
+        self._p_detect = p
+
     def predict(self, odom_pose: Transform, stamp_ns: int) -> None:
         """Odometry (odom <- base_link). Pose nodes are added lazily, at frames that observe something:
         poses with only odometry factors would be marginalized out anyway."""
@@ -463,13 +481,13 @@ class SemanticMap:
                     q.parent = (Parent.LANDMARK, j)
             p.predicted = [q for q in p.predicted if q.id != pid]
 
-    @property
-    def _sector_cap(self) -> float:
-        """The most miss evidence one bearing sector gives: ``sector_looks`` confident looks."""
-        return self.config.sector_looks * math.log1p(-self.config.p_detect)
+    def _sector_cap(self, cls) -> np.ndarray:
+        """The most miss evidence one bearing sector gives class(es) ``cls``: ``sector_looks`` confident looks."""
+        return self.config.sector_looks * np.log1p(-self._p_detect[cls])
 
-    def _expected_log_miss(self, vis: np.ndarray) -> np.ndarray:
-        return np.log1p(-self.config.p_detect * vis)
+    def _expected_log_miss(self, vis: np.ndarray, cls) -> np.ndarray:
+        """log P(no detection) of objects of class(es) ``cls`` visible by ``vis``."""
+        return np.log1p(-self._p_detect[cls] * vis)
 
     def _seen_negative_evidence(self, fo, view: View, groups: list[tuple[MetricLayer, tuple, list[int], dict]],
                                 mapped_idx: np.ndarray) -> None:
@@ -509,7 +527,7 @@ class SemanticMap:
         cand = np.isin(classes, mapped_idx) & ~hit
         cand[len(cand) - sum(1 for e in entries if e[1] != Assoc.LANDMARK):] = False  # landmarks born this frame
         parts: list[tuple] = []
-        plan: dict = {"pts": pts, "sizes": sizes, "cand": cand if cand.any() else None, "parts": parts}
+        plan: dict = {"pts": pts, "sizes": sizes, "classes": classes, "cand": cand if cand.any() else None, "parts": parts}
         if plan["cand"] is not None:
             parts.append((pts[cand], half[cand], None))
         # slots (inside a container, on a support): would an object there have been seen?
@@ -534,18 +552,19 @@ class SemanticMap:
         if cand is not None:
             seen = vis[at]
             at += 1
-            miss = self._expected_log_miss(seen)
+            cls = plan["classes"][cand]
+            miss = self._expected_log_miss(seen, cls)
             lm = float(np.sum(miss))
             for i in members:
                 self.particles[i].log_w += lm
             # a miss where a real object would have been detected: evidence it is not real
-            lay.add_existence(np.nonzero(cand)[0], miss - np.log1p(-self.config.false_detection_rate * seen))
+            false_rate = self.config.false_detection_rate * self._p_detect[cls] / self.config.p_detect
+            lay.add_existence(np.nonzero(cand)[0], miss - np.log1p(-false_rate * seen))
         if slot_ok is not None:
             ext = plan["ext"]
             v = vis[at].reshape(plan["n_slots"], -1).mean(axis=1)
-            miss = self._expected_log_miss(v)
             rows = np.nonzero(slot_ok)[0]
-            upd = np.broadcast_to(miss[:, None], (len(rows), len(mapped_idx))).copy()
+            upd = self._expected_log_miss(v[:, None], mapped_idx[None, :])  # (slots, mapped classes)
             # a detection of class c inside the slot this frame: c did not escape detection there
             for k in range(fo.k):
                 col = np.nonzero(mapped_idx == fo.cls[k])[0]
@@ -556,7 +575,8 @@ class SemanticMap:
                 sec = sector_of(view.cam_pos[:2], pts[rows, :2], self.config.view_sectors)
                 ri, ci = np.ix_(rows, mapped_idx)
                 si = sec[:, None]
-                lay.slot_sector[ri, ci, si], upd = capped_add(lay.slot_sector[ri, ci, si], upd, self._sector_cap)
+                lay.slot_sector[ri, ci, si], upd = capped_add(lay.slot_sector[ri, ci, si], upd,
+                                                              self._sector_cap(mapped_idx)[None, :])
             lay.slot_logmiss[np.ix_(rows, mapped_idx)] += upd
 
     def _hypothesis_negative_evidence(self, fo, view: View, mapped_idx, infos: list[dict]) -> None:
@@ -590,12 +610,14 @@ class SemanticMap:
                         for q in preds])
         vis = view.visibility(grid.reshape(-1, 3), np.repeat(half, grid.shape[1]),
                               tolerance=np.repeat(tol, grid.shape[1])).reshape(len(preds), -1).mean(axis=1)
-        miss = self._expected_log_miss(vis)
+        cls = np.array([q.cls for q in preds], dtype=int)
+        miss = self._expected_log_miss(vis, cls)
+        caps = self._sector_cap(cls)
         if cfg.view_sectors:  # a hypothesis in a seen container: its misses saturate per bearing as the slot's do
             secs = sector_of(view.cam_pos[:2], pts[:, :2], cfg.view_sectors)
             for k, q in enumerate(preds):
                 if q.sector_miss is not None and miss[k] < 0:
-                    q.sector_miss[secs[k]], d = capped_add(q.sector_miss[secs[k]], miss[k], self._sector_cap)
+                    q.sector_miss[secs[k]], d = capped_add(q.sector_miss[secs[k]], miss[k], float(caps[k]))
                     miss[k] = float(d)
         thr = math.log(self.config.refute_threshold)
         refuted = []

@@ -154,6 +154,19 @@ class DetectorBank:
         cal = getattr(d, "calibration", {}).get(det.class_name) if d is not None else None
         return cal.size_evidence(log_ratio) if cal is not None else 0.0
 
+    def detection_probability(self, names: Sequence[str]) -> dict[str, float]:
+        """Per class the named detectors cover, how likely at least one of them finds a visible object of it:
+        1 - prod(1 - recall) over those whose calibration measured a recall at its operating threshold
+        (calibrate.Calibration.recall; taken as independent). Classes no such detector covers are left
+        out: the map keeps its own detection probability for them."""
+        miss: dict[str, float] = {}
+        for n in names:
+            cal = getattr(self.get(n), "calibration", None) or {}
+            for c, v in cal.items():
+                if v.recall is not None:
+                    miss[c] = miss.get(c, 1.0) * (1.0 - v.recall)
+        return {c: 1.0 - m for c, m in miss.items()}
+
     def close(self) -> None:
         if self._pool is not None:
             self._pool.shutdown(wait=True)

@@ -104,6 +104,9 @@ class Calibration:
     base_rate: float = 0.5
     n: int = 0  # detections it was fitted on (0: the identity)
     size: SizeModel | None = None  # width evidence where depth is known (None: not fitted)
+    # the detector's recall of the class at its operating threshold on the set this was fitted on (objects of
+    # 256 visible pixels or more; None: not measured): the map's detection probability (DetectorBank.detection_probability)
+    recall: float | None = None
 
     def p_true(self, score: float) -> float:
         return sigmoid(max(-MAX_LOGODDS, min(MAX_LOGODDS, self.a * logit(score) + self.b)))
@@ -120,6 +123,8 @@ class Calibration:
         d = {"a": round(self.a, 4), "b": round(self.b, 4), "base_rate": round(self.base_rate, 4), "n": self.n}
         if self.size is not None:
             d["size"] = self.size.to_json()
+        if self.recall is not None:
+            d["recall"] = round(self.recall, 4)
         return d
 
     @staticmethod
@@ -133,7 +138,15 @@ class Calibration:
         if not (0.0 < r < 1.0) or not all(map(math.isfinite, (a, b))):
             raise PerceptionError(f"{where}: calibration base_rate must be in (0, 1) and a, b finite, got {d!r}")
         size = SizeModel.from_json(d["size"], f"{where}.size") if d.get("size") is not None else None
-        return Calibration(a, b, r, int(d.get("n", 0)), size)
+        recall = d.get("recall")
+        if recall is not None:
+            try:
+                recall = float(recall)
+            except (TypeError, ValueError):
+                raise PerceptionError(f"{where}: calibration recall must be a number in [0, 1], got {recall!r}") from None
+            if not 0.0 <= recall <= 1.0:
+                raise PerceptionError(f"{where}: calibration recall must be in [0, 1], got {recall!r}")
+        return Calibration(a, b, r, int(d.get("n", 0)), size, recall)
 
 
 IDENTITY = Calibration()

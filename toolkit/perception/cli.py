@@ -35,8 +35,9 @@ def register(sub) -> None:
                    help="folder of hand-written held-out worlds with a manifest.yaml (default: the bundled ones)")
     e.add_argument("--no-outside", action="store_true", help="skip the out-of-generator set")
     e.add_argument("--record", action="store_true",
-                   help="pick the operating thresholds and fit the score calibrations on the calibration set, "
-                        "write them into bank.yaml and the metrics into each detector's metadata JSON")
+                   help="pick the operating thresholds on the domain-randomized calibration set (calib) and fit the "
+                        "score calibrations on the default-look one (calib-default), write them into bank.yaml and "
+                        "the metrics into each detector's metadata JSON")
     e.add_argument("--keep-calibrations", action="store_true",
                    help="with --record: pick and write the operating thresholds only, keep the bank's score calibrations")
     e.add_argument("--save", type=Path, metavar="FILE", help="also write the result as JSON to FILE")
@@ -101,8 +102,11 @@ def _eval(args) -> int:
         outside = build_outside(folder=args.outside, quiet=quiet)
     calibration = None
     if args.record:  # operating points first: the evaluation below is at the thresholds it writes
+        calib_default = None if args.keep_calibrations else \
+            D.build(D.SMOKE_CALIB_DEFAULT if args.smoke else D.CALIB_DEFAULT, quiet=quiet)
         calibration = fit_operating_points(bank, D.build(D.SMOKE_CALIB if args.smoke else D.CALIB, quiet=quiet),
-                                           quiet=quiet, calibrations=not args.keep_calibrations)
+                                           calib_data=calib_default, quiet=quiet,
+                                           calibrations=not args.keep_calibrations)
     result = evaluate_bank(bank, D.build(spec, quiet=quiet), quiet=quiet, outside=outside)
     if calibration is not None:
         result["calibration"] = calibration

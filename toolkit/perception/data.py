@@ -85,14 +85,22 @@ EVAL = DataSpec("eval", scene_seed0=1_000_000, scenes=200, views_per_scene=12, v
 # Domain-randomized training views (scene seeds 30,000-30,239), used by the recipes that say ``dr``.
 TRAIN_DR = DataSpec("train-dr", scene_seed0=30_000, scenes=240, views_per_scene=10, view_seed=30_011,
                     close_views=0.4, randomize=True)
-# The calibration set: the detectors' score calibrations are fitted here, on scenes no detector was
-# trained or selected on (seeds from 3,000,000), domain-randomized like the worlds the robot meets.
+# The threshold set: the detectors' operating thresholds are picked here, on scenes no detector was
+# trained or selected on (seeds from 3,000,000), domain-randomized: rooms unlike the generator's.
 CALIB = DataSpec("calib", scene_seed0=3_000_000, scenes=80, views_per_scene=10, view_seed=3_000_011, depth=True,
                  close_views=0.5, randomize=True)
+# The default-look calibration set (seeds from 4,000,000): scenes drawn like the worlds the robot is run in
+# (the generator's default looks, as in ``EVAL``), which no detector is trained or selected on. The score
+# calibrations (P(real | score), size) are fitted here, so their base rates are those of those worlds; the
+# operating thresholds are picked on ``CALIB``, where the detectors fire falsely.
+CALIB_DEFAULT = DataSpec("calib-default", scene_seed0=4_000_000, scenes=80, views_per_scene=10, view_seed=4_000_011,
+                         depth=True, close_views=0.5)
 EVAL_V1 = DataSpec("eval", scene_seed0=1_000_000, scenes=60, views_per_scene=12, view_seed=1_000_011, depth=True)
 SMOKE = DataSpec("smoke", scene_seed0=500_000, scenes=3, views_per_scene=6, view_seed=500_011)
 SMOKE_CALIB = DataSpec("smoke-calib", scene_seed0=2_500_000, scenes=2, views_per_scene=4, view_seed=2_500_011,
                        depth=True, randomize=True)
+SMOKE_CALIB_DEFAULT = DataSpec("smoke-calib-default", scene_seed0=2_600_000, scenes=2, views_per_scene=4,
+                               view_seed=2_600_011, depth=True)
 SMOKE_EVAL = DataSpec("smoke-eval", scene_seed0=2_000_000, scenes=2, views_per_scene=4, view_seed=2_000_011, depth=True)
 
 

@@ -21,6 +21,7 @@ from .calibrate import IDENTITY, Calibration, fit, fit_size
 
 MIN_EVAL_PIXELS = 16 * 16
 EVAL_THRESHOLD = 0.05  # detections kept for the precision-recall curve
+MIN_RECALL_OBJECTS = 10  # a calibration records the class's recall when at least this many objects count
 CALIBRATION_IOU = 0.2  # a detection overlapping an object of its class this much is "real" for calibration
 FALSE_IOU = 0.3  # a detection overlapping no object of its class this much is a false positive (as on the route)
 
@@ -118,6 +119,8 @@ def score_class(dets_per_image: list[list[tuple[float, tuple]]], gts_per_image: 
     n_img = len(dets_per_image)
     if n_gt == 0:
         return ClassScore(float("nan"), float("nan"), 0, n_det, cal, 0, fp_at_op, false_on, n_img)
+    if n_gt >= MIN_RECALL_OBJECTS:
+        cal = replace(cal, recall=found_at_op / n_gt)
     records.sort(key=lambda r: -r[0])
     tp = np.cumsum([r[1] for r in records]) if records else np.zeros(0)
     fp = np.cumsum([1 - r[1] for r in records]) if records else np.zeros(0)

@@ -93,14 +93,15 @@ def pick_threshold(bank, data, name: str) -> float:
     return best
 
 
-def fit_operating_points(bank, data, *, quiet: bool = False, calibrations: bool = True) -> dict:
-    """On ``data`` (data.CALIB: scenes no detector was trained or selected on): each per-class
-    detector's operating threshold (pick_threshold; the multi-class general detector keeps its own:
-    raised on this rule, 0.30 -> 0.35, it cost the closed loop), then, with
-    ``calibrations``, every tiny detector's score calibration (with its size model) at that threshold.
-    Both are set on the bank's detectors (``bank.save()`` writes them); returns them as JSON,
-    {"data", "thresholds", "detectors": {name: {class: calibration}}} ("detectors" empty without
-    ``calibrations``: the bank keeps the ones it has)."""
+def fit_operating_points(bank, data, *, calib_data=None, quiet: bool = False, calibrations: bool = True) -> dict:
+    """Each per-class detector's operating threshold, picked on ``data`` (data.CALIB: domain-randomized
+    scenes no detector was trained or selected on; pick_threshold; the multi-class general detector keeps
+    its own: raised on this rule, 0.30 -> 0.35, it cost the closed loop), then, with ``calibrations``,
+    every tiny detector's score calibration (with its size model) at that threshold, fitted on
+    ``calib_data`` (data.CALIB_DEFAULT: default-look scenes, also never trained or selected on; default
+    ``data``). Both are set on the bank's detectors (``bank.save()`` writes them); returns them as JSON,
+    {"data", "calibration_data", "thresholds", "detectors": {name: {class: calibration}}} ("detectors"
+    empty and no "calibration_data" without ``calibrations``: the bank keeps the ones it has)."""
     from .calibrate import Calibration
 
     names = [d.name for d in bank.detectors if isinstance(d, TinyDetector)]
@@ -110,14 +111,19 @@ def fit_operating_points(bank, data, *, quiet: bool = False, calibrations: bool 
         if len(det.classes) == 1:
             det.threshold = pick_threshold(bank, data, n)
         thresholds[n] = det.threshold
-    cals: dict = {}
+    out: dict = {"data": _set_info(data), "thresholds": thresholds, "detectors": {}}
     if calibrations:
-        two_d = evaluate_2d(bank, data, quiet=quiet)
+        cdata = data if calib_data is None else calib_data
+        two_d = evaluate_2d(bank, cdata, quiet=quiet)
         cals = {n: {c: s.calibration.to_json() for c, s in d.items()} for n, d in two_d.items()}
         for n, d in cals.items():
             bank.get(n).calibration = {c: Calibration.from_json(v, f"calibration of {n}/{c}") for c, v in d.items()}
-    return {"data": {"name": data.meta["name"], "version": data.version, "images": len(data)},
-            "thresholds": thresholds, "detectors": cals}
+        out |= {"calibration_data": _set_info(cdata), "detectors": cals}
+    return out
+
+
+def _set_info(data) -> dict:
+    return {"name": data.meta["name"], "version": data.version, "images": len(data)}
 
 
 def evaluate_bank(bank, data, *, quiet: bool = False, route: bool = True, outside=None) -> dict:
@@ -207,10 +213,13 @@ def format_table(r: dict) -> str:
                          f"{sum(v['false_positives'] for v in d.values()) / max(1, o['data']['images']):.2f} false positives per frame")
     cal = r.get("calibration")
     if cal:
-        what = "operating thresholds and calibrations fitted" if cal["detectors"] else \
-            "operating thresholds picked (calibrations kept)"
-        lines.append(f"{what} on {cal['data']['name']} ({cal['data']['version']}, {cal['data']['images']} images): "
+        d = cal["data"]
+        lines.append(f"operating thresholds picked{'' if cal['detectors'] else ' (calibrations kept)'} on {d['name']} "
+                     f"({d['version']}, {d['images']} images): "
                      + ", ".join(f"{n} {t:.2f}" for n, t in cal["thresholds"].items() if t != THRESHOLD_GRID[0]))
+        if cal["detectors"]:
+            c = cal["calibration_data"]
+            lines.append(f"calibrations fitted on {c['name']} ({c['version']}, {c['images']} images)")
     return "\n".join(lines)
 
 
@@ -238,7 +247,7 @@ def record_metrics(bank, r: dict) -> None:
                        if c in r["classes"]}
         # a calibration kept (--keep-calibrations) keeps the record of the data it was fitted on; a new
         # detector's file has none: its calibration in bank.yaml is the one of the detector it replaced
-        fitted_on = cal["data"] if det.name in cal["detectors"] else meta.get("metrics", {}).get(
+        fitted_on = cal.get("calibration_data", cal["data"]) if det.name in cal["detectors"] else meta.get("metrics", {}).get(
             "calibration_data", {"note": "bank.yaml keeps the calibration of the detector this one replaced"})
         meta["metrics"] = {"data": r["data"], "per_class": metrics, "thresholds_data": cal["data"],
                            **({"calibration_data": fitted_on} if fitted_on else {})}

@@ -177,10 +177,12 @@ class Pipeline:
 
             with self.timer.stage("reanalysis"):
                 re_frames = len(self.map.keyframes)  # none has seen the new classes: they never ran
+                self.map.set_detection(self.bank.detection_probability(sub))
                 spent = float(self.map.reanalyze(detect_and_lift, set(new)))
             t["reanalysis"] = spent
             self.reanalysis_s += spent
             reanalyzed = new
+        self.map.set_detection(self.bank.detection_probability(detectors))  # how reliably they find each class
         with self.timer.stage("annotate"):
             t0 = time.perf_counter()
             self.map.annotate(list(grounding.annotations))

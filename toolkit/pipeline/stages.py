@@ -9,7 +9,7 @@ here: no stage is probed for optional methods.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Callable, Iterable, Protocol, Sequence, Sized, TypeVar, runtime_checkable
+from typing import TYPE_CHECKING, Callable, Iterable, Mapping, Protocol, Sequence, Sized, TypeVar, runtime_checkable
 
 import numpy as np
 
@@ -74,6 +74,9 @@ class DetectorBank(Protocol):
 
     def size_evidence(self, det: Detection, log_ratio: float) -> float: ...  # 0.0 without a calibration
 
+    # per class the named detectors cover, P(they find a visible object of it); classes without a measure left out
+    def detection_probability(self, names: Sequence[str]) -> dict[str, float]: ...
+
     def close(self) -> None: ...
 
 
@@ -100,6 +103,8 @@ class WorldModel(Protocol):
     def predict(self, odom_pose: Transform, stamp_ns: int) -> None: ...
 
     def observe(self, frame: Frame, observations: Sequence[Observation3D], mapped_classes: Iterable[str]) -> None: ...
+
+    def set_detection(self, p_by_class: Mapping[str, float]) -> None: ...  # per class: P(the running detectors find it)
 
     def annotate(self, annotations: Iterable[Annotation]) -> None: ...
 
