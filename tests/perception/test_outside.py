@@ -264,3 +264,27 @@ def test_cli_record_keep_calibrations_writes_thresholds_only(tmp_path, capsys):
     assert after["general"]["threshold"] == 0.7  # the multi-class detector keeps its own
     meta = json.loads((out / "ball.json").read_text())["metrics"]
     assert meta["thresholds_data"]["name"] == "smoke-calib" and "note" in meta["calibration_data"]
+
+
+def test_cli_record_recall_keep_sets_every_threshold_and_refuses_bad_shares(tmp_path, capsys):
+    import yaml
+
+    from toolkit.perception.report import THRESHOLD_GRID
+    from toolkit.perception.train import SMOKE_CONFIG, train_bank
+
+    out = tmp_path / "bank"
+    train_bank(out, ["ball", "box"], general=True, cfg=SMOKE_CONFIG, train_spec=D.SMOKE, quiet=True, log=lambda *a: None)
+    bank = str(out / "bank.yaml")
+    for bad in (["--recall-keep", "0.7"], ["--record", "--recall-keep", "1.5"], ["--record", "--recall-keep", "0"]):
+        assert main(["perception", "eval", "--bank", bank, "--smoke", *bad]) == 2
+        assert "--recall-keep needs --record and a share in (0, 1]" in capsys.readouterr().err
+    d = yaml.safe_load((out / "bank.yaml").read_text())
+    for e in d["detectors"]:
+        e["threshold"] = 0.123  # off the grid: a threshold kept rather than picked stays this
+    (out / "bank.yaml").write_text(yaml.safe_dump(d, sort_keys=False))
+    rc = main(["perception", "eval", "--bank", bank, "--smoke", "--record", "--recall-keep", "0.5", "--json"])
+    assert rc == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["calibration"]["rule"] == {"recall_keep": 0.5}
+    after = {e["name"]: e for e in yaml.safe_load((out / "bank.yaml").read_text())["detectors"]}
+    assert all(after[n]["threshold"] in THRESHOLD_GRID for n in ("ball", "box", "general"))  # the general one too

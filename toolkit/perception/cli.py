@@ -40,6 +40,10 @@ def register(sub) -> None:
                         "the metrics into each detector's metadata JSON")
     e.add_argument("--keep-calibrations", action="store_true",
                    help="with --record: pick and write the operating thresholds only, keep the bank's score calibrations")
+    e.add_argument("--recall-keep", type=float, metavar="SHARE",
+                   help="with --record: each detector's threshold (the general one's too) is the highest keeping this "
+                        "share of its recall at 0.30 on calib (default: the highest within 0.02 of it; the general "
+                        "detector keeps its own)")
     e.add_argument("--save", type=Path, metavar="FILE", help="also write the result as JSON to FILE")
     e.add_argument("--quiet", action="store_true")
     e.set_defaults(func=_eval)
@@ -90,8 +94,11 @@ def _train(args) -> int:
 def _eval(args) -> int:
     from . import data as D
     from .bank import DetectorBank
+    from ..errors import PerceptionError
     from .report import evaluate_bank, fit_operating_points, format_table, record_metrics
 
+    if args.recall_keep is not None and not (args.record and 0.0 < args.recall_keep <= 1.0):
+        raise PerceptionError(f"--recall-keep needs --record and a share in (0, 1], got {args.recall_keep}")
     bank = DetectorBank.load(args.bank)
     quiet = args.quiet or args.json
     spec = D.SMOKE_EVAL if args.smoke else D.EVAL
@@ -105,7 +112,7 @@ def _eval(args) -> int:
         calib_default = None if args.keep_calibrations else \
             D.build(D.SMOKE_CALIB_DEFAULT if args.smoke else D.CALIB_DEFAULT, quiet=quiet)
         calibration = fit_operating_points(bank, D.build(D.SMOKE_CALIB if args.smoke else D.CALIB, quiet=quiet),
-                                           calib_data=calib_default, quiet=quiet,
+                                           calib_data=calib_default, quiet=quiet, recall_keep=args.recall_keep,
                                            calibrations=not args.keep_calibrations)
     result = evaluate_bank(bank, D.build(spec, quiet=quiet), quiet=quiet, outside=outside)
     if calibration is not None:

@@ -76,30 +76,34 @@ THRESHOLD_GRID = tuple(round(0.3 + 0.05 * k, 2) for k in range(9))  # 0.3 .. 0.7
 RECALL_GIVE = 0.02
 
 
-def pick_threshold(bank, data, name: str) -> float:
+def pick_threshold(bank, data, name: str, keep: float | None = None) -> float:
     """The highest threshold of THRESHOLD_GRID whose recall on ``data`` is within RECALL_GIVE of the
-    recall at the lowest (fewer false positives for the same objects found)."""
+    recall at the lowest (fewer false positives for the same objects found), or, with ``keep``, at least
+    that share of it (precision bought with recall)."""
     def recall(t: float) -> float:
         scores = evaluate_2d(bank, data, detectors=[name], thresholds={name: t}, sizes=False, quiet=True)[name]
         found = sum(s.recall * s.count for s in scores.values() if s.count)
         return found / max(1, sum(s.count for s in scores.values()))
 
     base = recall(THRESHOLD_GRID[0])
+    floor = base - RECALL_GIVE if keep is None else keep * base
     best = THRESHOLD_GRID[0]
     for t in THRESHOLD_GRID[1:]:
-        if recall(t) < base - RECALL_GIVE:
+        if recall(t) < floor:
             break
         best = t
     return best
 
 
-def fit_operating_points(bank, data, *, calib_data=None, quiet: bool = False, calibrations: bool = True) -> dict:
+def fit_operating_points(bank, data, *, calib_data=None, quiet: bool = False, calibrations: bool = True,
+                         recall_keep: float | None = None) -> dict:
     """Each per-class detector's operating threshold, picked on ``data`` (data.CALIB: domain-randomized
     scenes no detector was trained or selected on; pick_threshold; the multi-class general detector keeps
     its own: raised on this rule, 0.30 -> 0.35, it cost the closed loop), then, with ``calibrations``,
     every tiny detector's score calibration (with its size model) at that threshold, fitted on
     ``calib_data`` (data.CALIB_DEFAULT: default-look scenes, also never trained or selected on; default
-    ``data``). Both are set on the bank's detectors (``bank.save()`` writes them); returns them as JSON,
+    ``data``). With ``recall_keep`` every tiny detector's threshold, the general one's too, is the highest
+    keeping that share of its recall at the lowest (pick_threshold's ``keep``). Both are set on the bank's detectors (``bank.save()`` writes them); returns them as JSON,
     {"data", "calibration_data", "thresholds", "detectors": {name: {class: calibration}}} ("detectors"
     empty and no "calibration_data" without ``calibrations``: the bank keeps the ones it has)."""
     from .calibrate import Calibration
@@ -108,10 +112,13 @@ def fit_operating_points(bank, data, *, calib_data=None, quiet: bool = False, ca
     thresholds = {}
     for n in names:
         det = bank.get(n)
-        if len(det.classes) == 1:
+        if recall_keep is not None:
+            det.threshold = pick_threshold(bank, data, n, keep=recall_keep)
+        elif len(det.classes) == 1:
             det.threshold = pick_threshold(bank, data, n)
         thresholds[n] = det.threshold
-    out: dict = {"data": _set_info(data), "thresholds": thresholds, "detectors": {}}
+    out: dict = {"data": _set_info(data), "rule": {"recall_give": RECALL_GIVE} if recall_keep is None else
+                 {"recall_keep": recall_keep}, "thresholds": thresholds, "detectors": {}}
     if calibrations:
         cdata = data if calib_data is None else calib_data
         two_d = evaluate_2d(bank, cdata, quiet=quiet)
