@@ -103,9 +103,10 @@ def fit_operating_points(bank, data, *, calib_data=None, quiet: bool = False, ca
     every tiny detector's score calibration (with its size model) at that threshold, fitted on
     ``calib_data`` (data.CALIB_DEFAULT: default-look scenes, also never trained or selected on; default
     ``data``). With ``recall_keep`` every tiny detector's threshold, the general one's too, is the highest
-    keeping that share of its recall at the lowest (pick_threshold's ``keep``). Both are set on the bank's detectors (``bank.save()`` writes them); returns them as JSON,
-    {"data", "calibration_data", "thresholds", "detectors": {name: {class: calibration}}} ("detectors"
-    empty and no "calibration_data" without ``calibrations``: the bank keeps the ones it has)."""
+    keeping that share of its recall at the lowest (pick_threshold's ``keep``). Both are set on the bank's
+    detectors (``bank.save()`` writes them); returns them as JSON, {"data", "rule", "calibration_data",
+    "thresholds", "detectors": {name: {class: calibration}}} ("detectors" empty and no "calibration_data"
+    without ``calibrations``: the bank keeps the ones it has)."""
     from .calibrate import Calibration
 
     names = [d.name for d in bank.detectors if isinstance(d, TinyDetector)]
