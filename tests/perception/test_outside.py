@@ -256,11 +256,14 @@ def test_cli_record_keep_calibrations_writes_thresholds_only(tmp_path, capsys):
     (out / "bank.yaml").write_text(yaml.safe_dump(d, sort_keys=False))
     rc = main(["perception", "eval", "--bank", str(out / "bank.yaml"), "--smoke", "--record", "--keep-calibrations"])
     assert rc == 0
-    assert "operating thresholds picked (calibrations kept) on smoke-calib" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "operating thresholds picked (calibrations kept) on smoke-calib " in text
+    assert "calibrations kept, their recalls measured on smoke-calib-default " in text
     after = {e["name"]: e for e in yaml.safe_load((out / "bank.yaml").read_text())["detectors"]}
     for name in ("ball", "box"):
         assert after[name]["threshold"] in THRESHOLD_GRID
-        assert after[name]["calibration"][name] == kept  # not refitted
+        # not refitted: only the recall (when enough objects count) is measured at the new threshold
+        assert {k: v for k, v in after[name]["calibration"][name].items() if k != "recall"} == kept
     assert after["general"]["threshold"] == 0.7  # the multi-class detector keeps its own
     meta = json.loads((out / "ball.json").read_text())["metrics"]
     assert meta["thresholds_data"]["name"] == "smoke-calib" and "note" in meta["calibration_data"]

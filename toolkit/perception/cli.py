@@ -109,8 +109,7 @@ def _eval(args) -> int:
         outside = build_outside(folder=args.outside, quiet=quiet)
     calibration = None
     if args.record:  # operating points first: the evaluation below is at the thresholds it writes
-        calib_default = None if args.keep_calibrations else \
-            D.build(D.SMOKE_CALIB_DEFAULT if args.smoke else D.CALIB_DEFAULT, quiet=quiet)
+        calib_default = D.build(D.SMOKE_CALIB_DEFAULT if args.smoke else D.CALIB_DEFAULT, quiet=quiet)
         calibration = fit_operating_points(bank, D.build(D.SMOKE_CALIB if args.smoke else D.CALIB, quiet=quiet),
                                            calib_data=calib_default, quiet=quiet, recall_keep=args.recall_keep,
                                            calibrations=not args.keep_calibrations)

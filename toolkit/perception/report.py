@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 from ..atomic import write_json_atomic
@@ -106,7 +107,8 @@ def fit_operating_points(bank, data, *, calib_data=None, quiet: bool = False, ca
     keeping that share of its recall at the lowest (pick_threshold's ``keep``). Both are set on the bank's
     detectors (``bank.save()`` writes them); returns them as JSON, {"data", "rule", "calibration_data",
     "thresholds", "detectors": {name: {class: calibration}}} ("detectors" empty and no "calibration_data"
-    without ``calibrations``: the bank keeps the ones it has)."""
+    without ``calibrations``: the bank keeps the ones it has, with their ``recall`` re-measured on ``calib_data``
+    at the new thresholds, "recall_data")."""
     from .calibrate import Calibration
 
     names = [d.name for d in bank.detectors if isinstance(d, TinyDetector)]
@@ -120,13 +122,19 @@ def fit_operating_points(bank, data, *, calib_data=None, quiet: bool = False, ca
         thresholds[n] = det.threshold
     out: dict = {"data": _set_info(data), "rule": {"recall_give": RECALL_GIVE} if recall_keep is None else
                  {"recall_keep": recall_keep}, "thresholds": thresholds, "detectors": {}}
+    cdata = data if calib_data is None else calib_data
+    two_d = evaluate_2d(bank, cdata, quiet=quiet, sizes=calibrations)
     if calibrations:
-        cdata = data if calib_data is None else calib_data
-        two_d = evaluate_2d(bank, cdata, quiet=quiet)
         cals = {n: {c: s.calibration.to_json() for c, s in d.items()} for n, d in two_d.items()}
         for n, d in cals.items():
             bank.get(n).calibration = {c: Calibration.from_json(v, f"calibration of {n}/{c}") for c, v in d.items()}
         out |= {"calibration_data": _set_info(cdata), "detectors": cals}
+    else:  # the score calibrations stay; each one's recall (the map's detection probability) is re-measured
+        for n, d in two_d.items():
+            det = bank.get(n)
+            det.calibration = {c: replace(v, recall=d[c].calibration.recall) if c in d else v
+                               for c, v in det.calibration.items()}
+    out["recall_data"] = _set_info(cdata)
     return out
 
 
@@ -225,9 +233,9 @@ def format_table(r: dict) -> str:
         lines.append(f"operating thresholds picked{'' if cal['detectors'] else ' (calibrations kept)'} on {d['name']} "
                      f"({d['version']}, {d['images']} images): "
                      + ", ".join(f"{n} {t:.2f}" for n, t in cal["thresholds"].items() if t != THRESHOLD_GRID[0]))
-        if cal["detectors"]:
-            c = cal["calibration_data"]
-            lines.append(f"calibrations fitted on {c['name']} ({c['version']}, {c['images']} images)")
+        c = cal["recall_data"]
+        lines.append(f"calibrations {'fitted' if cal['detectors'] else 'kept, their recalls measured'} on "
+                     f"{c['name']} ({c['version']}, {c['images']} images)")
     return "\n".join(lines)
 
 
@@ -258,6 +266,7 @@ def record_metrics(bank, r: dict) -> None:
         fitted_on = cal.get("calibration_data", cal["data"]) if det.name in cal["detectors"] else meta.get("metrics", {}).get(
             "calibration_data", {"note": "bank.yaml keeps the calibration of the detector this one replaced"})
         meta["metrics"] = {"data": r["data"], "per_class": metrics, "thresholds_data": cal["data"],
+                           "recall_data": cal["recall_data"],
                            **({"calibration_data": fitted_on} if fitted_on else {})}
         o = r.get("outside")
         if o and det.name in (o.get("multi_class") or {}):
