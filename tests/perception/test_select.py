@@ -91,8 +91,26 @@ def test_matches_brute_force_on_random_banks():
         assert set(need) - s.uncovered <= got
 
 
-def test_select_detectors_uses_the_bank_detectors():
-    class Bank:
-        detectors = BANK
+class Bank:
+    detectors = BANK
 
+    def __init__(self, recall=None):
+        self.recall = recall or {}  # (detector, class) -> measured recall
+
+    def detection_probability(self, names):
+        return {c: r for (n, c), r in self.recall.items() if n in names}
+
+
+def test_select_detectors_uses_the_bank_detectors():
     assert select_detectors(Bank(), ["box"]).detectors == ("box",)
+    assert select_detectors(Bank(), ["ball", "mug", "bowl"]).detectors == ("general",)  # no recall measured
+
+
+def test_a_detector_that_rarely_finds_a_class_does_not_cover_it():
+    bank = Bank({("general", "mug"): 0.16, ("general", "ball"): 0.7, ("mug", "mug"): 0.9})
+    s = select_detectors(bank, ["ball", "mug", "bowl"])
+    assert s.detectors == ("mug", "general") and s.covered == {"ball", "mug", "bowl"}
+    assert select_detectors(bank, ["ball", "mug", "bowl"], min_recall=0.1).detectors == ("general",)
+    # a class only a weak detector lists is still covered by it
+    weak = Bank({("general", "chair"): 0.2})
+    assert select_detectors(weak, ["chair"]).detectors == ("general",)

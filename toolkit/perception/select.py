@@ -28,9 +28,30 @@ class Selection:
     cost_s: float
 
 
-def select_detectors(bank, classes: Iterable[str]) -> Selection:
-    """Cheapest cover of ``classes`` by ``bank.detectors`` (each with name, classes, cost_s)."""
-    return cover(bank.detectors, classes)
+# A detector whose measured recall of a class (DetectorBank.detection_probability) is below this does not
+# cover it: the general detector lists the mug and the apple but finds 16 % and 8 % of them, so the cheapest
+# cover of "the mug on the table" was the general detector alone.
+MIN_COVER_RECALL = 0.5
+
+
+@dataclass(frozen=True)
+class _Covers:
+    name: str
+    classes: tuple[str, ...]
+    cost_s: float
+
+
+def select_detectors(bank, classes: Iterable[str], min_recall: float = MIN_COVER_RECALL) -> Selection:
+    """Cheapest cover of ``classes`` by ``bank.detectors`` (each with name, classes, cost_s), where a
+    detector covers a class it lists only if its measured recall of it is unknown or at least
+    ``min_recall``; a class that no detector covers that well is covered by any detector listing it."""
+    need = frozenset(classes)
+    dets = list(bank.detectors)
+    recall = {d.name: bank.detection_probability([d.name]) for d in dets}
+    strong = {d.name: tuple(c for c in d.classes if recall[d.name].get(c, 1.0) >= min_recall) for d in dets}
+    well = {c for cs in strong.values() for c in cs}
+    return cover([_Covers(d.name, tuple(c for c in d.classes if c in strong[d.name] or c not in well), d.cost_s)
+                  for d in dets], need)
 
 
 def cover(detectors: Sequence[_HasDetector], classes: Iterable[str], max_nodes: int = 200_000) -> Selection:
