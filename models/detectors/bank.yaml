@@ -22,6 +22,7 @@ detectors:
         mu_false: 0.0106
         sd_false: 0.5022
         n: 439
+      recall: 0.9655
 - name: box
   type: tiny
   model: box.onnx
@@ -41,6 +42,7 @@ detectors:
         mu_false: -0.2919
         sd_false: 0.5072
         n: 602
+      recall: 0.9605
 - name: crackers_box
   type: tiny
   model: crackers_box.onnx
@@ -60,6 +62,7 @@ detectors:
         mu_false: 0.5857
         sd_false: 0.5391
         n: 681
+      recall: 0.9886
 - name: drill
   type: tiny
   model: drill.onnx
@@ -79,6 +82,7 @@ detectors:
         mu_false: 0.5872
         sd_false: 0.5294
         n: 596
+      recall: 1.0
 - name: mug
   type: tiny
   model: mug.onnx
@@ -98,6 +102,7 @@ detectors:
         mu_false: 0.1997
         sd_false: 0.6095
         n: 389
+      recall: 1.0
 - name: bottle
   type: tiny
   model: bottle.onnx
@@ -117,6 +122,7 @@ detectors:
         mu_false: 0.4202
         sd_false: 0.6277
         n: 630
+      recall: 0.8276
 - name: bowl
   type: tiny
   model: bowl.onnx
@@ -136,6 +142,7 @@ detectors:
         mu_false: -0.1085
         sd_false: 0.5214
         n: 446
+      recall: 1.0
 - name: can
   type: tiny
   model: can.onnx
@@ -155,6 +162,7 @@ detectors:
         mu_false: 0.4779
         sd_false: 0.3792
         n: 386
+      recall: 0.9143
 - name: chair
   type: tiny
   model: chair.onnx
@@ -175,6 +183,7 @@ detectors:
         mu_false: 0.1615
         sd_false: 0.6372
         n: 414
+      recall: 0.9104
 - name: table
   type: tiny
   model: table.onnx
@@ -195,6 +204,7 @@ detectors:
         mu_false: 0.1376
         sd_false: 0.6409
         n: 261
+      recall: 0.918
 - name: cone
   type: tiny
   model: cone.onnx
@@ -214,6 +224,7 @@ detectors:
         mu_false: -0.5638
         sd_false: 0.5389
         n: 474
+      recall: 1.0
 - name: barrel
   type: tiny
   model: barrel.onnx
@@ -234,6 +245,7 @@ detectors:
         mu_false: -0.611
         sd_false: 0.4241
         n: 390
+      recall: 0.9279
 - name: bucket
   type: tiny
   model: bucket.onnx
@@ -253,6 +265,7 @@ detectors:
         mu_false: -0.4917
         sd_false: 0.7224
         n: 667
+      recall: 0.9179
 - name: backpack
   type: tiny
   model: backpack.onnx
@@ -272,6 +285,7 @@ detectors:
         mu_false: -0.0035
         sd_false: 0.6349
         n: 705
+      recall: 0.9767
 - name: book
   type: tiny
   model: book.onnx
@@ -291,6 +305,7 @@ detectors:
         mu_false: 0.2283
         sd_false: 0.4853
         n: 780
+      recall: 0.9643
 - name: hammer
   type: tiny
   model: hammer.onnx
@@ -310,6 +325,7 @@ detectors:
         mu_false: 0.715
         sd_false: 0.6092
         n: 357
+      recall: 0.9394
 - name: banana
   type: tiny
   model: banana.onnx
@@ -348,6 +364,7 @@ detectors:
         mu_false: 0.3435
         sd_false: 0.5834
         n: 230
+      recall: 0.9231
 - name: plant
   type: tiny
   model: plant.onnx
@@ -367,6 +384,7 @@ detectors:
         mu_false: -0.4768
         sd_false: 0.731
         n: 543
+      recall: 1.0
 - name: laptop
   type: tiny
   model: laptop.onnx
@@ -386,6 +404,7 @@ detectors:
         mu_false: -0.1734
         sd_false: 0.6065
         n: 549
+      recall: 0.9712
 - name: general
   type: tiny
   model: general.onnx
@@ -416,6 +435,7 @@ detectors:
         mu_false: 0.1252
         sd_false: 0.4337
         n: 520
+      recall: 0.7241
     bottle:
       a: 3.1745
       b: 1.6206
@@ -427,6 +447,7 @@ detectors:
         mu_false: 0.5408
         sd_false: 0.5622
         n: 437
+      recall: 0.569
     mug:
       a: 3.2752
       b: 1.7932
@@ -438,6 +459,7 @@ detectors:
         mu_false: 0.3154
         sd_false: 0.4289
         n: 365
+      recall: 0.1579
     bowl:
       a: 2.8478
       b: 0.3066
@@ -449,6 +471,7 @@ detectors:
         mu_false: 0.0171
         sd_false: 0.4396
         n: 683
+      recall: 0.6944
     banana:
       a: 2.2921
       b: 1.9438
@@ -471,6 +494,7 @@ detectors:
         mu_false: 0.5251
         sd_false: 0.3317
         n: 185
+      recall: 0.0769
     chair:
       a: 2.3047
       b: 1.1841
@@ -482,6 +506,7 @@ detectors:
         mu_false: -0.132
         sd_false: 0.5414
         n: 537
+      recall: 0.7463
     plant:
       a: 2.9004
       b: 0.7112
@@ -493,6 +518,7 @@ detectors:
         mu_false: -0.2767
         sd_false: 0.756
         n: 466
+      recall: 0.9804
     table:
       a: 1.9456
       b: 1.9098
@@ -504,6 +530,7 @@ detectors:
         mu_false: -0.0142
         sd_false: 0.4254
         n: 683
+      recall: 0.5328
     laptop:
       a: 3.6346
       b: 0.5167
@@ -515,6 +542,7 @@ detectors:
         mu_false: 0.0556
         sd_false: 0.5514
         n: 668
+      recall: 0.8558
     backpack:
       a: 2.7828
       b: 0.9335
@@ -526,6 +554,7 @@ detectors:
         mu_false: 0.3463
         sd_false: 0.6171
         n: 606
+      recall: 0.8217
     book:
       a: 3.252
       b: 0.5687
@@ -537,3 +566,4 @@ detectors:
         mu_false: 0.1241
         sd_false: 0.3561
         n: 629
+      recall: 0.9107
