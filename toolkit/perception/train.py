@@ -88,7 +88,7 @@ class TrainConfig:
         ("book", 3000, 0.3, 2.0, 8.0, 64, (("dr", True), ("mine", 0.25)),),
         ("can", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("ball", "drill", "bottle", "mug"))),),
         ("banana", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("drill", "hammer", "apple")),
-                                              ("small", True), ("width", 2.0)),),
+                                              ("small", True), ("width", 2.0), ("dr", True), ("mine", 0.25)),),
         ("laptop", 3000, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("backpack", "chair", "bucket"))),),
         ("backpack", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("laptop", "chair", "barrel"))),),
         ("drill", 1400, 0.35, 2.0, 8.0, 64, (("close", True), ("confusers", ("can", "bottle", "ball"))),),
