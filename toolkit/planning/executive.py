@@ -24,6 +24,12 @@ Paths keep ``CLEARANCE_M`` from obstacles where they can (the Husky's corners re
 centre when it turns, so a path at the planning radius grazes door frames), and fall back to the
 planning radius, then to the body's half width.
 
+The body (``_guard``, ``footprint.BodyCheck``): every command sequence is checked against the 0.99 x
+0.67 m rectangle over the grid's occupied cells and the bump marks. A turn in place without room goes
+the other way round, or after a short move back (or forward) that leaves room; a straight move stops
+short of what it would hit. A stall in the leading turn marks nothing ahead (nothing ahead was hit);
+that turn is remembered (``turn_blocks``) and not tried the same way again from that spot.
+
 Verification (``verify_target``): at a seen target the frame confirms, the caller may ask for a second
 look from another side before acting: the executive then drives to a stand-off rotated by
 ``VERIFY_ANGLE_RAD`` about the target (the first reachable of a few), while the behavior still targets
@@ -44,6 +50,7 @@ from ..messages import Behavior, WorldObject
 from ..transforms import Transform
 from .astar import astar, nearest_free, smooth
 from .controller import Command, Controller
+from .footprint import BodyCheck
 from .goals import SIGHT_MARGIN_M, in_sight
 from .grid import ROBOT_RADIUS_M, OccupancyGrid
 
@@ -62,6 +69,8 @@ VERIFY_ANGLE_RAD = math.radians(40)
 VERIFY_KEEP_M = 1.0  # the behavior's target within this of the verified one counts as the same
 PROGRESS_WINDOW = 8  # cycles of "moving" that must get the robot at least MIN_PROGRESS_M from where it was
 MIN_PROGRESS_M = 0.4  # remembered collision spots (the oldest are forgotten: the robot may have been wrong)
+MAKE_ROOM_M = (-0.1, -0.2, -0.3, -0.4, 0.1, 0.2, 0.3)  # moves tried before a turn the body has no room for
+TURN_BLOCK_M = 0.2  # a turn that stalled is not tried the same way again within this of where it stalled
 
 
 class MotionStatus(StrEnum):
@@ -112,6 +121,7 @@ class Executive:
     _looks: int = 0
     _last_target: tuple | None = None
     _last: tuple[float, float, float] | None = None
+    _last_before: tuple[float, float, float] | None = None
     _expected_move: float = 0.0
     _expected_turn: float = 0.0
     _stalls: int = 0
@@ -119,6 +129,8 @@ class Executive:
     _moving_cycles: int = 0
     _recent: list = field(default_factory=list)
     _no_path: int = 0
+    _first_turn: float = 0.0  # the signed angle of the last commands' leading turn in place (0: none)
+    turn_blocks: list = field(default_factory=list)  # (x, y, sign): turns in place that stalled there
     bumps: list = field(default_factory=list)  # may be shared with the pipeline, so goals avoid them too
     verification: Verification | None = None
 
@@ -148,24 +160,27 @@ class Executive:
         x, y, yaw = pose.translation[0], pose.translation[1], pose.yaw
         self._recent.append((x, y))
         del self._recent[:-PROGRESS_WINDOW]
+        self.turn_blocks[:] = [b for b in self.turn_blocks if math.dist(b[:2], (x, y)) < TURN_BLOCK_M]
         creeping = (len(self._recent) == PROGRESS_WINDOW and self._moving_cycles >= PROGRESS_WINDOW
                     and max(math.dist(self._recent[0], p) for p in self._recent) < MIN_PROGRESS_M)
         if creeping:  # "moving" for a while without getting anywhere: treat it as a collision
             self._moving_cycles = 0
             self._stalls += 1
             self._target_stalls += 2
-            return self._emit(Motion(MotionStatus.RECOVERING, self._recovery()), 0.05, 0.1)
+            return self._emit(Motion(MotionStatus.RECOVERING, self._recovery((x, y, yaw))), 0.05, 0.1)
         if self._check_stall((x, y, yaw)):
-            if self._expected_move > 0:  # it hit something ahead: remember it as an obstacle
+            if self._turn_stalled((x, y, yaw)):  # the leading turn did not happen: nothing ahead to mark
+                self.turn_blocks.append((x, y, math.copysign(1.0, self._first_turn)))
+            elif self._expected_move > 0:  # it hit something ahead: remember it as an obstacle
                 c, s = math.cos(yaw), math.sin(yaw)
                 for off in BUMP_LATERAL_M:  # where along the front is not known: mark all of it
                     self.bumps.append((x + BUMP_AHEAD_M * c - off * s, y + BUMP_AHEAD_M * s + off * c))
                 del self.bumps[:-MAX_BUMPS]  # kept apart from the grid: lidar beams pass over it
-            return self._emit(Motion(MotionStatus.RECOVERING, self._recovery()), 0.05, 0.1)
+            return self._emit(Motion(MotionStatus.RECOVERING, self._recovery((x, y, yaw))), 0.05, 0.1)
         if behavior is None or behavior.goal is None:
             self._last_target = None
-            turn = self.controller.turn(yaw, yaw + math.pi / 4)
-            return self._emit(Motion(MotionStatus.EXPLORING, tuple(turn)), 0.0, math.pi / 4)
+            turn = self._guard((x, y, yaw), self.controller.turn(yaw, yaw + math.pi / 4))
+            return self._emit_guarded(Motion(MotionStatus.EXPLORING, turn), (x, y, yaw))
         gx, gy, gyaw = behavior.goal
         key = (behavior.target, round(gx, 1), round(gy, 1))  # ids of hypotheses are particle-local
         if self._last_target is None or key[0] != self._last_target[0] or math.dist(key[1:], self._last_target[1:]) > 0.3:
@@ -195,36 +210,102 @@ class Executive:
                 return self._emit(Motion(MotionStatus.BLOCKED, (), (), behavior.goal), 0.0)
             if self._no_path >= NO_PATH_TO_FORGET:
                 self.bumps.clear()  # in place: the pipeline's policy shares the list
-            turn = self.controller.turn(yaw, yaw + math.pi / 4)
-            return self._emit(Motion(MotionStatus.NO_PATH, tuple(turn), (), behavior.goal), 0.0, math.pi / 4)
-        cmds, end, arrived = self.controller.follow((x, y, yaw), path, goal_yaw=gyaw, arrive_tol_m=0.05)
-        moved = math.hypot(end[0] - x, end[1] - y)
+            turn = self._guard((x, y, yaw), self.controller.turn(yaw, yaw + math.pi / 4))
+            return self._emit_guarded(Motion(MotionStatus.NO_PATH, turn, (), behavior.goal), (x, y, yaw))
+        cmds, _, _ = self.controller.follow((x, y, yaw), path, goal_yaw=gyaw, arrive_tol_m=0.05)
         self._moving_cycles += 1
-        return self._emit(Motion(MotionStatus.MOVING, tuple(cmds), tuple(path), behavior.goal), moved, _turned(cmds))
+        return self._emit_guarded(Motion(MotionStatus.MOVING, self._guard((x, y, yaw), cmds), tuple(path), behavior.goal),
+                                  (x, y, yaw))
 
     def _at_goal(self, pose: Transform, b: Behavior) -> Motion:
         gx, gy, gyaw = b.goal  # type: ignore[misc]
-        yaw = pose.yaw
+        at = (float(pose.translation[0]), float(pose.translation[1]), pose.yaw)
         if not b.target_is_predicted:
-            cmds = self.controller.turn(yaw, gyaw)
-            return self._emit(Motion(MotionStatus.ARRIVED, tuple(cmds), (), b.goal), 0.0, _turned(cmds))
+            cmds = self._guard(at, self.controller.turn(at[2], gyaw))
+            return self._emit_guarded(Motion(MotionStatus.ARRIVED, cmds, (), b.goal), at)
         # Looking for a hypothesized target: face it, then sweep left and right of it.
         sweep = (0.0, LOOK_SWEEP_RAD, -LOOK_SWEEP_RAD)[self._looks % 3]
         self._looks += 1
-        cmds = self.controller.turn(yaw, gyaw + sweep)
-        return self._emit(Motion(MotionStatus.LOOKING, tuple(cmds), (), b.goal), 0.0, _turned(cmds))
+        cmds = self._guard(at, self.controller.turn(at[2], gyaw + sweep))
+        return self._emit_guarded(Motion(MotionStatus.LOOKING, cmds, (), b.goal), at)
 
-    def _recovery(self) -> tuple[Command, ...]:
+    def guard(self, pose: Transform, commands: Iterable[Command]) -> tuple[Command, ...]:
+        """``commands`` as the body can run them from ``pose`` among the known obstacles (``_guard``);
+        the closed loop's look-again turns go through it too."""
+        return self._guard((float(pose.translation[0]), float(pose.translation[1]), pose.yaw), list(commands))
+
+    def _guard(self, pose: tuple[float, float, float], commands: list[Command]) -> tuple[Command, ...]:
+        """The commands checked against the body (``footprint.BodyCheck``: the 0.99 x 0.67 m rectangle
+        swept along each command over the grid's occupied cells and the bump marks). A turn in place the
+        body has no room for is made the other way round when that way is free, else preceded by the
+        first move of ``MAKE_ROOM_M`` (back first) after which either way is free, and the cycle ends
+        with that turn (the next one re-plans from there); a straight move stops short of what it would
+        hit, and the cycle ends there. When nothing is left (no room to move at all in the known map) the
+        commands go as they were: the stall detection and the escapes below take over."""
+        if not commands:
+            return ()
+        check = BodyCheck(self.grid, pose, self.bumps)
+        v, w = self.controller.v_mps, self.controller.w_radps
+        x, y, yaw = pose
+        out: list[Command] = []
+
+        def turn_ok(px: float, py: float, pyaw: float, a: float) -> bool:
+            if any(math.copysign(1.0, a) == b[2] and math.dist(b[:2], (px, py)) < TURN_BLOCK_M for b in self.turn_blocks):
+                return False  # it stalled turning this way here: something the map does not show
+            return check.turn_free(px, py, pyaw, a)
+
+        for c in commands:
+            if c.v_mps == 0.0 and c.w_radps != 0.0:
+                a = c.w_radps * c.dt_s
+                if turn_ok(x, y, yaw, a):
+                    out.append(c)
+                    yaw += a
+                    continue
+                other = a - math.copysign(2 * math.pi, a)
+                if turn_ok(x, y, yaw, other):
+                    out.append(Command(0.0, math.copysign(w, other), abs(other) / w))
+                    yaw += other
+                    continue
+                for d in MAKE_ROOM_M:
+                    if check.free_run(x, y, yaw, d) != d:
+                        continue
+                    nx, ny = x + d * math.cos(yaw), y + d * math.sin(yaw)
+                    turn = next((t for t in (a, other) if turn_ok(nx, ny, yaw, t)), None)
+                    if turn is not None:
+                        out += [Command(math.copysign(v, d), 0.0, abs(d) / v), Command(0.0, math.copysign(w, turn), abs(turn) / w)]
+                        return tuple(out)
+                break
+            if c.v_mps != 0.0 and c.w_radps == 0.0:
+                d = c.v_mps * c.dt_s
+                f = check.free_run(x, y, yaw, d)
+                if f == d:
+                    out.append(c)
+                    x, y = x + d * math.cos(yaw), y + d * math.sin(yaw)
+                    continue
+                if abs(f) > 0.02:
+                    out.append(Command(c.v_mps, 0.0, abs(f / c.v_mps)))
+                break
+            out.append(c)  # an arc or a wait: the controller makes none
+        return tuple(out) if out else tuple(commands)
+
+    def _recovery(self, pose: tuple[float, float, float]) -> tuple[Command, ...]:
         """Escape moves, a different one after each stall: back off and turn either way, then forward
-        and turn, then small moves alone. Each command runs on its own, so one blocked move does not
-        stop the next."""
+        and turn, then small moves alone; of these, starting with the stall's turn, the first the body can
+        run among the known obstacles (``footprint.BodyCheck``), else the stall's own. Each command runs on
+        its own, so one blocked move does not stop the next."""
         v, w = self.controller.v_mps, self.controller.w_radps
         back, fwd = Command(-v, 0.0, 0.25 / v), Command(v, 0.0, 0.15 / v)
         left, right = Command(0.0, w, (math.pi / 3) / w), Command(0.0, -w, (math.pi / 3) / w)
         small = (Command(-v, 0.0, 0.08 / v), Command(v, 0.0, 0.08 / v), Command(0.0, w, 0.3 / w), Command(0.0, -w, 0.3 / w))
         retrace = (Command(-v, 0.0, BACK_OFF_M / v),)  # straight back: where it just came from was free
         moves = [retrace, (back, left), (back, right), (fwd, left), (fwd, right), small]
-        return moves[(self._stalls - 1) % len(moves)]
+        k = (self._stalls - 1) % len(moves)
+        check = BodyCheck(self.grid, pose, self.bumps)
+        for i in range(len(moves)):
+            m = moves[(k + i) % len(moves)]
+            if check.commands_free(pose, m):
+                return m
+        return moves[k]
 
     def reset_target(self) -> None:
         self._looks = 0
@@ -281,6 +362,7 @@ class Executive:
 
     def _check_stall(self, pose: tuple[float, float, float]) -> bool:
         stalled = False
+        self._last_before = self._last
         if self._last is not None:
             moved = math.dist(pose[:2], self._last[:2])
             turned = abs((pose[2] - self._last[2] + math.pi) % (2 * math.pi) - math.pi)
@@ -293,6 +375,22 @@ class Executive:
         self._target_stalls += int(stalled)
         return stalled
 
+    def _turn_stalled(self, pose: tuple[float, float, float]) -> bool:
+        """Did the stall happen in the commands' leading turn in place (the heading is not where that turn
+        should have left it)? Then the robot did not drive at all, and it is that turn that has no room."""
+        if not self._first_turn or self._last_before is None:
+            return False
+        err = (pose[2] - (self._last_before[2] + self._first_turn) + math.pi) % (2 * math.pi) - math.pi
+        return abs(err) > 0.3
+
+    def _emit_guarded(self, m: Motion, pose: tuple[float, float, float]) -> Motion:
+        """``_emit`` with the move and turn the (guarded) commands should make."""
+        x, y, yaw = pose
+        for c in m.commands:
+            yaw += c.w_radps * c.dt_s
+            x, y = x + c.v_mps * c.dt_s * math.cos(yaw), y + c.v_mps * c.dt_s * math.sin(yaw)
+        return self._emit(m, math.hypot(x - pose[0], y - pose[1]), _turned(m.commands))
+
     def _emit(self, m: Motion, expected_move: float, expected_turn: float = 0.0) -> Motion:
         if m.status is not MotionStatus.MOVING:
             self._moving_cycles = 0
@@ -300,6 +398,8 @@ class Executive:
             self._no_path = 0
         self._expected_move = expected_move
         self._expected_turn = expected_turn
+        lead = m.commands[0] if m.commands else None
+        self._first_turn = lead.w_radps * lead.dt_s if lead is not None and lead.v_mps == 0.0 else 0.0
         return m
 
 

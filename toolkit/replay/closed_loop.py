@@ -201,7 +201,7 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
             ex.verification = replace(v, hits=v.hits + 1)
             yaw = robot.yaw + _turned_by(motion)  # the next frame from a slightly different bearing
             turn = ex.controller.turn(yaw, yaw + LOOK_RAD[1 + v.hits % 2] / 2)
-            return TaskStep(replace(motion, status=MotionStatus.CONFIRMING, commands=motion.commands + tuple(turn)),
+            return TaskStep(replace(motion, status=MotionStatus.CONFIRMING, commands=ex.guard(robot, motion.commands + tuple(turn))),
                             unconfirmed, False)
         if not same:  # the first confirmation: look again from another side before the arm goes
             top = pipe.top_world()
@@ -228,7 +228,7 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
             warnings.append(f"{t.class_name} at ({t.position[0]:.1f}, {t.position[1]:.1f}) not confirmed from its goal")
         yaw = robot.yaw + _turned_by(motion)
         turn = ex.controller.turn(yaw, yaw + LOOK_RAD[unconfirmed % 3])
-        motion = replace(motion, status=MotionStatus.CONFIRMING, commands=motion.commands + tuple(turn))
+        motion = replace(motion, status=MotionStatus.CONFIRMING, commands=ex.guard(robot, motion.commands + tuple(turn)))
     if res.behavior is not None and ((motion.status is MotionStatus.LOOKING and ex.looks >= MAX_LOOKS)
                                      or motion.status is MotionStatus.BLOCKED):
         cand = pipe.best
@@ -268,13 +268,18 @@ class _Episode:
         if seconds > 0:
             self.sim.advance(0.0, 0.0, seconds)
 
-    def drive(self, commands: tuple[Command, ...] | list[Command]) -> float:
+    def drive(self, commands: tuple[Command, ...] | list[Command], *, stop_on_stall: bool = False) -> float:
+        """Run the commands on the simulator; with ``stop_on_stall`` the rest of them are dropped once one
+        is stopped by a collision (a path follower does not drive on with a turn that did not happen;
+        the escapes of ``recovering`` run each command on its own)."""
         moved = 0.0
         for c in commands:
-            self.sim.advance(c.v_mps, c.w_radps, c.dt_s)
+            ok = self.sim.advance(c.v_mps, c.w_radps, c.dt_s)
             self.metrics.motion_s += c.dt_s
             self.metrics.distance_m += abs(c.v_mps) * c.dt_s
             moved += c.dt_s
+            if stop_on_stall and ok is False:
+                break
         return moved
 
     def log(self, text: str, level: str = "INFO") -> None:
@@ -328,7 +333,8 @@ class _Episode:
                     self.cycles.append(CycleRecord(k, compute, 0.0, tuple(res.detectors)))
                     return rec
                 motion, unconfirmed = ts.motion, ts.unconfirmed
-                self.cycles.append(CycleRecord(k, compute, self.drive(motion.commands), tuple(res.detectors)))
+                driven = self.drive(motion.commands, stop_on_stall=motion.status is not MotionStatus.RECOVERING)
+                self.cycles.append(CycleRecord(k, compute, driven, tuple(res.detectors)))
         rec.success = False  # ran out of cycles
         self.log(f"task {k + 1} FAILED: no target reached in {cfg.max_cycles} cycles", "WARN")
         return rec
