@@ -39,7 +39,8 @@ def register(sub) -> None:
                         "score calibrations on the default-look one (calib-default), write them into bank.yaml and "
                         "the metrics into each detector's metadata JSON")
     e.add_argument("--keep-calibrations", action="store_true",
-                   help="with --record: pick and write the operating thresholds only, keep the bank's score calibrations")
+                   help="with --record: keep the bank's score calibrations; pick and write the operating thresholds "
+                        "and re-measure each calibration's recall (on calib-default) only")
     e.add_argument("--recall-keep", type=float, metavar="SHARE",
                    help="with --record: each detector's threshold (the general one's too) is the highest keeping this "
                         "share of its recall at 0.30 on calib (default: the highest within 0.02 of it; the general "

@@ -263,7 +263,7 @@ def record_metrics(bank, r: dict) -> None:
                        if c in r["classes"]}
         # a calibration kept (--keep-calibrations) keeps the record of the data it was fitted on; a new
         # detector's file has none: its calibration in bank.yaml is the one of the detector it replaced
-        fitted_on = cal.get("calibration_data", cal["data"]) if det.name in cal["detectors"] else meta.get("metrics", {}).get(
+        fitted_on = cal["calibration_data"] if det.name in cal["detectors"] else meta.get("metrics", {}).get(
             "calibration_data", {"note": "kept from an earlier record (bank.yaml): fitted on the generated held-out set, "
                                  "for a retrained detector on the one it replaced"})
         meta["metrics"] = {"data": r["data"], "per_class": metrics, "thresholds_data": cal["data"],
