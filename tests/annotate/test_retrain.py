@@ -100,7 +100,10 @@ def test_stopped_early_keeps_the_models(tmp_path, grounder):
     g = m.get()
     rt = Retrainer(ws, Index(ws), models, on_models=m.reload)
     assert rt.start(evaluate=False)["state"] == "running"
-    time.sleep(1.0)
+    deadline = time.monotonic() + 60
+    while rt._proc is None:  # stop as soon as the training's process is up, however fast the machine
+        assert rt.running and time.monotonic() < deadline, rt.status()
+        time.sleep(0.02)
     assert rt.stop()
     st = rt.wait(60)
     assert st["state"] == "failed" and "stopped" in st["error"]
@@ -141,7 +144,12 @@ def test_stopped_training_leaves_the_folder_whole(tmp_path):
     old = consistent(models)
     rt = Retrainer(ws, Index(ws), models)
     rt.start(evaluate=False)
-    time.sleep(25)  # past the first model of a full training on this machine
+    # stop once the first model is in the training's temporary folder (beside the model folder), so the
+    # stop lands part way through however fast the machine is
+    deadline = time.monotonic() + 300
+    while not any(any(p.glob("*.json")) for p in tmp_path.glob(".models.tmp-*")):
+        assert rt.running and time.monotonic() < deadline, rt.status()
+        time.sleep(0.05)
     assert rt.stop()
     st = rt.wait(60)
     assert st["state"] == "failed" and "stopped" in st["error"]
