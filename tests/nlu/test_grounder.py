@@ -115,3 +115,35 @@ def test_never_empty_when_a_class_is_named(grounder, kitchen):
     assert {"ball", "box"} <= set(g.detectors)
     assert Annotation("relation", "ball", "inside", "box") in g.annotations
     assert g.confidence < 1.0
+
+
+def test_behaviors_remembered_per_world_signature_match_fresh_inference(grounder, kitchen):
+    """A grounding remembers behaviors per world signature (objects, relation matrices, distance order):
+    over worlds jittered in positions and robot pose, what it answers from memory is what a fresh
+    grounding infers; a robot that moves so the nearest box changes gets a new answer, not the old one."""
+    import numpy as np
+
+    rng = np.random.default_rng(3)
+    texts = ["retrieve the ball inside the box", "go to the box", "go to the box left of the table"]
+    remembered = {t: grounder.ground(t) for t in texts}
+    hits = 0
+    for k in range(60):
+        objs = tuple(replace(o, position=tuple(np.asarray(o.position) + np.r_[rng.normal(0, 0.3, 2), 0.0]))
+                     for o in kitchen.objects)
+        yaw = rng.uniform(-np.pi, np.pi) if k % 3 else 0.0
+        pose = Transform((float(rng.uniform(-2, 2)), float(rng.uniform(-2, 2)), 0.0), (0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)))
+        w = replace(kitchen, objects=objs if k % 2 else kitchen.objects, robot_pose=pose if k % 4 else kitchen.robot_pose)
+        for t in texts:
+            g = remembered[t]
+            before = len(g._behaviors)
+            got = grounder.behaviors(g, w)
+            hits += len(g._behaviors) == before
+            assert got == grounder.behaviors(grounder.ground(t), w), (t, k)
+    assert hits > 0  # worlds that differ only where the model does not look were answered from memory
+
+    g = grounder.ground("go to the box")
+    boxes = [o for o in kitchen.objects if o.class_name == "box"]
+    assert len(boxes) >= 2
+    at = [Transform((b.position[0] + 0.5, b.position[1], 0.0)) for b in boxes[:2]]
+    near = [grounder.behaviors(g, replace(kitchen, robot_pose=p))[0].target for p in at]
+    assert near == [b.id for b in boxes[:2]]  # the nearest box, wherever the robot stands

@@ -4,6 +4,7 @@ distribution per world hypothesis out (the ``Grounder`` Protocol of ``toolkit/pi
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,6 +22,7 @@ from .spaces import WorldContext
 from .tree import Phrase
 
 MIN_BEHAVIOR_PROB = 1e-4  # behaviors below this (after normalizing) are left out of the distribution
+BEHAVIOR_MEMO = 256  # world signatures whose behaviors a grounding keeps
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,9 @@ class Grounding:
     annotation_probability: float = 1.0
     tree: Phrase | None = field(default=None, repr=False, compare=False)
     _uvec: dict = field(default_factory=dict, repr=False, compare=False)  # behavior model phi.W per phrase
+    # behaviors per world signature (WorldContext.signature), newest last: a robot's worlds change little
+    # from one cycle to the next, so most cycles find theirs here
+    _behaviors: OrderedDict = field(default_factory=OrderedDict, repr=False, compare=False)
 
 
 class Grounder:
@@ -113,6 +118,20 @@ class Grounder:
         if grounding.tree is None or not world.objects:
             return []
         wc = WorldContext(world)
+        memo = grounding._behaviors
+        key = wc.signature()
+        got = memo.get(key)
+        if got is not None:
+            memo.move_to_end(key)
+            return list(got)
+        out = self._infer_behaviors(grounding, wc)
+        memo[key] = tuple(out)
+        if len(memo) > BEHAVIOR_MEMO:
+            memo.popitem(last=False)
+        return out
+
+    def _infer_behaviors(self, grounding: Grounding, wc: WorldContext) -> list[Behavior]:
+        world = wc.world
         res = self.behavior.infer(grounding.tree, wc, uvec=grounding._uvec)
         n = wc.n
         nb = len(BEHAVIOR_TYPES) * n

@@ -186,6 +186,14 @@ class WorldContext:
         self.obj_syms: list[Symbol] = [("object", i) for i in self.ids]
         self.beh_syms: list[Symbol] = [(b, i) for b in BEHAVIOR_TYPES for i in self.ids]
 
+    def signature(self) -> tuple:
+        """All of the world the behavior model reads: each object's id, class and whether it is
+        hypothesized, the relation matrices, and the order of the objects by distance from the robot
+        (``candidates`` ranks by it). Two worlds with one signature get the same behaviors, whatever
+        their positions, weights or the robot's exact pose."""
+        objs = tuple((o.id, o.class_name, o.is_predicted) for o in self.world.objects)
+        return objs, self.R.tobytes(), np.argsort(self.dist, kind="stable").tobytes()
+
 
 class BehaviorSpace:
     name = "behavior"

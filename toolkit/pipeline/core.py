@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Sequence, TypeVar
 
@@ -138,6 +139,7 @@ class Pipeline:
         self.candidates: list[Candidate] = []
         self.best: Candidate | None = None  # the policy's choice at the last step (its target object)
         self.steps = 0
+        self._overlap_pool: ThreadPoolExecutor | None = None
         if warm_up:
             self._warm_up()
 
@@ -213,10 +215,16 @@ class Pipeline:
             return out
 
         odom = odom_pose if odom_pose is not None else frame.base_pose
+        # the detectors read only the image: they run while the lidar corrects the pose
+        pending = self._overlap().submit(self.bank.detect, frame.rgb, self.detectors) \
+            if self.detectors and self.scan_matcher is not None and frame.scan is not None else None
         if self.scan_matcher is not None:
             frame, odom = run("scan_match", lambda: self._scan_matched(frame, odom))
         run("predict", lambda: self.map.predict(odom, frame.stamp_ns))
-        detections = run("detect", lambda: list(self.bank.detect(frame.rgb, self.detectors)) if self.detectors else [])
+        if pending is not None:
+            detections = run("detect", lambda: list(pending.result()))
+        else:
+            detections = run("detect", lambda: list(self.bank.detect(frame.rgb, self.detectors)) if self.detectors else [])
         observations = run("lift", lambda: list(self.lifter.lift(frame, detections)) if detections else [])
         run("map", lambda: self.map.observe(frame, observations, set(self.mapped_classes)))
         hyps = run("hypotheses", lambda: list(self.map.hypotheses()))
@@ -269,7 +277,9 @@ class Pipeline:
     def _behaviors(self, grounding: Grounding, hyps: list[WorldHypothesis]) -> list[tuple[WorldHypothesis, list[Behavior]]]:
         """Each world's behaviors. Worlds equal in all that grounding reads (objects, relations, robot
         pose: particles that share a metric layer and their hypotheses, about half of them) are
-        inferred once; the result is the same as inferring each."""
+        inferred once; the result is the same as inferring each. Across cycles the grounding keeps
+        the behaviors of the worlds it answered (``nlu.grounder``, by what the model reads of a world),
+        so a world that only moved a little is not inferred again."""
         memo: dict[tuple, list[Behavior]] = {}
         out = []
         for h in hyps:
@@ -312,5 +322,13 @@ class Pipeline:
     def top_world(self) -> WorldHypothesis | None:
         return max(self.hypotheses, key=lambda h: h.weight) if self.hypotheses else None
 
+    def _overlap(self) -> ThreadPoolExecutor:
+        if self._overlap_pool is None:
+            self._overlap_pool = ThreadPoolExecutor(1, thread_name_prefix="aptk-step")
+        return self._overlap_pool
+
     def close(self) -> None:
+        if self._overlap_pool is not None:
+            self._overlap_pool.shutdown(wait=True)
+            self._overlap_pool = None
         self.bank.close()
