@@ -118,10 +118,12 @@ def test_never_empty_when_a_class_is_named(grounder, kitchen):
 
 
 def test_behaviors_remembered_per_world_signature_match_fresh_inference(grounder, kitchen):
-    """A grounding remembers behaviors per world signature (objects, relation matrices, distance order):
+    """The grounder remembers behaviors per grounding and world signature (objects, relation matrices, distance order):
     over worlds jittered in positions and robot pose, what it answers from memory is what a fresh
     grounding infers; a robot that moves so the nearest box changes gets a new answer, not the old one."""
     import numpy as np
+
+    from toolkit.nlu.spaces import WorldContext
 
     rng = np.random.default_rng(3)
     texts = ["retrieve the ball inside the box", "go to the box", "go to the box left of the table"]
@@ -135,10 +137,10 @@ def test_behaviors_remembered_per_world_signature_match_fresh_inference(grounder
         w = replace(kitchen, objects=objs if k % 2 else kitchen.objects, robot_pose=pose if k % 4 else kitchen.robot_pose)
         for t in texts:
             g = remembered[t]
-            before = len(g._behaviors)
+            before = grounder.remembered_worlds(g)
             got = grounder.behaviors(g, w)
-            hits += len(g._behaviors) == before
-            assert got == grounder.behaviors(grounder.ground(t), w), (t, k)
+            hits += grounder.remembered_worlds(g) == before
+            assert got == grounder._infer_behaviors(g, WorldContext(w)), (t, k)  # what inference without memory gives
     assert hits > 0  # worlds that differ only where the model does not look were answered from memory
 
     g = grounder.ground("go to the box")
@@ -147,3 +149,24 @@ def test_behaviors_remembered_per_world_signature_match_fresh_inference(grounder
     at = [Transform((b.position[0] + 0.5, b.position[1], 0.0)) for b in boxes[:2]]
     near = [grounder.behaviors(g, replace(kitchen, robot_pose=p))[0].target for p in at]
     assert near == [b.id for b in boxes[:2]]  # the nearest box, wherever the robot stands
+
+
+def test_behavior_memory_is_bounded(kitchen):
+    """What the grounder remembers is bounded per grounding and in groundings: a long live run that
+    instructs task after task does not grow it."""
+    import numpy as np
+
+    from toolkit.nlu.grounder import MEMO_GROUNDINGS, MEMO_WORLDS, Grounder
+    from toolkit.transforms import Transform
+
+    gr = Grounder.load()
+    first = gr.ground("go to the box")
+    for x in np.linspace(-3, 3, MEMO_WORLDS + 40):  # more distinct worlds than it keeps
+        for y in (-2.0, 2.0):
+            gr.behaviors(first, replace(kitchen, robot_pose=Transform((float(x), y, 0.0))))
+    assert 0 < gr.remembered_worlds(first) <= MEMO_WORLDS
+    texts = ["go to the chair", "go to the table", "retrieve the ball inside the box", "pick up the ball", "go to the ball"]
+    for t in texts[:MEMO_GROUNDINGS]:
+        gr.behaviors(gr.ground(t), kitchen)
+    assert gr.remembered_worlds(first) == 0  # the oldest grounding was let go
+    assert gr.remembered_worlds(gr.ground(texts[MEMO_GROUNDINGS - 1])) == 1

@@ -4,6 +4,7 @@ distribution per world hypothesis out (the ``Grounder`` Protocol of ``toolkit/pi
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +23,8 @@ from .spaces import WorldContext
 from .tree import Phrase
 
 MIN_BEHAVIOR_PROB = 1e-4  # behaviors below this (after normalizing) are left out of the distribution
-BEHAVIOR_MEMO = 256  # world signatures whose behaviors a grounding keeps
+MEMO_WORLDS = 256  # world signatures whose behaviors are kept per grounding ...
+MEMO_GROUNDINGS = 4  # ... for the groundings used last
 
 
 @dataclass(frozen=True)
@@ -37,9 +39,6 @@ class Grounding:
     annotation_probability: float = 1.0
     tree: Phrase | None = field(default=None, repr=False, compare=False)
     _uvec: dict = field(default_factory=dict, repr=False, compare=False)  # behavior model phi.W per phrase
-    # behaviors per world signature (WorldContext.signature), newest last: a robot's worlds change little
-    # from one cycle to the next, so most cycles find theirs here
-    _behaviors: OrderedDict = field(default_factory=OrderedDict, repr=False, compare=False)
 
 
 class Grounder:
@@ -50,6 +49,10 @@ class Grounder:
         self.behavior = behavior
         self.parser = parser
         self.meta = meta or {}
+        # per grounding (equal groundings infer alike), behaviors per world signature, newest last: a
+        # robot's worlds change little from one cycle to the next, so most cycles find theirs here
+        self._memo: OrderedDict[Grounding, OrderedDict[tuple, tuple[Behavior, ...]]] = OrderedDict()
+        self._memo_lock = threading.Lock()
 
     @classmethod
     def load(cls, model_dir: str | Path | None = None) -> "Grounder":
@@ -118,17 +121,29 @@ class Grounder:
         if grounding.tree is None or not world.objects:
             return []
         wc = WorldContext(world)
-        memo = grounding._behaviors
         key = wc.signature()
-        got = memo.get(key)
-        if got is not None:
-            memo.move_to_end(key)
-            return list(got)
+        with self._memo_lock:
+            memo = self._memo.get(grounding)
+            if memo is None:
+                memo = self._memo[grounding] = OrderedDict()
+                if len(self._memo) > MEMO_GROUNDINGS:
+                    self._memo.popitem(last=False)
+            self._memo.move_to_end(grounding)
+            got = memo.get(key)
+            if got is not None:
+                memo.move_to_end(key)
+                return list(got)
         out = self._infer_behaviors(grounding, wc)
-        memo[key] = tuple(out)
-        if len(memo) > BEHAVIOR_MEMO:
-            memo.popitem(last=False)
+        with self._memo_lock:
+            memo[key] = tuple(out)
+            if len(memo) > MEMO_WORLDS:
+                memo.popitem(last=False)
         return out
+
+    def remembered_worlds(self, grounding: Grounding) -> int:
+        """How many world signatures ``behaviors`` answers for ``grounding`` from memory."""
+        with self._memo_lock:
+            return len(self._memo.get(grounding, ()))
 
     def _infer_behaviors(self, grounding: Grounding, wc: WorldContext) -> list[Behavior]:
         world = wc.world
