@@ -6,14 +6,18 @@ Two ``Pipeline`` objects built as the live node builds them (``live.node.make_pi
 on) step the same simulator frames of the indoor world in one process, in alternating order, the
 soak's instructions in turn, driven by the first one's decisions:
 
-- **all in the step**: every world's behaviors inferred, and the map's upkeep (the new keyframe's PNG,
-  the pose window's marginalization) done inside the step, as before;
-- **live**: worlds equal in what grounding reads inferred once (``Pipeline._behaviors``), and the
-  upkeep after the step (``live.node.map_upkeep``, where the node calls it once the command is out).
+- **all in the step**: every world's behaviors inferred on its own, nothing remembered from earlier
+  cycles, the detectors run after scan matching, and the map's upkeep (the new keyframe's PNG, the
+  pose window's marginalization) done inside the step;
+- **live**: worlds equal in what grounding reads inferred once per step (``Pipeline._behaviors``) and
+  the behaviors of a world signature the grounder answered before taken from its memory
+  (``nlu.grounder``), the detectors beside scan matching (``Pipeline.step``), and the upkeep after the
+  step (``live.node.map_upkeep``, where the node calls it once the command is out).
 
 Both must make the same decision on every frame (checked: the bench fails otherwise). Per step the
-thread's CPU time and the wall time, p50/p90/p99 and the ratio live / all-in-step; CPU time is what a
-loaded machine distorts least. Writes bench/results/live_step.json.
+process's CPU time (all its threads: the live step's detectors run on one of its own) and the wall
+time, p50/p90/p99 and the ratio live / all-in-step; CPU time is what a loaded machine distorts least.
+Writes bench/results/live_step.json.
 """
 
 from __future__ import annotations
@@ -32,12 +36,25 @@ OUT = Path(__file__).resolve().parent / "results" / "live_step.json"
 
 
 def _all_worlds(pipe):
-    """The step before: each world's behaviors inferred on its own."""
+    """The step before: each world's behaviors inferred on its own, nothing remembered."""
+    from toolkit.nlu.spaces import WorldContext
 
     def behaviors(grounding, hyps):
-        return [(h, pipe.grounder.behaviors(grounding, h)) for h in hyps]
+        return [(h, pipe.grounder._infer_behaviors(grounding, WorldContext(h)) if grounding.tree is not None and h.objects
+                 else []) for h in hyps]
 
     return behaviors
+
+
+class _Inline:
+    """An executor that runs the job at once: the detectors after scan matching, in the step's thread."""
+
+    def submit(self, fn, *args):
+        from concurrent.futures import Future
+
+        f: Future = Future()
+        f.set_result(fn(*args))
+        return f
 
 
 def main(argv=None) -> int:
@@ -60,6 +77,7 @@ def main(argv=None) -> int:
     pipes = {"all_in_step": make_pipeline(cfg, world.bounds, world.sensing_range),
              "live": make_pipeline(cfg, world.bounds, world.sensing_range)}
     pipes["all_in_step"]._behaviors = _all_worlds(pipes["all_in_step"])  # type: ignore[method-assign]
+    pipes["all_in_step"]._overlap = _Inline  # type: ignore[method-assign,assignment]
     gc.collect()
     gc.freeze()
     exs = {k: Executive(p.grid, Controller(max_step_m=cfg.speed_limit_m_per_cycle), bumps=p.bumps) for k, p in pipes.items()}
@@ -80,15 +98,15 @@ def main(argv=None) -> int:
         for k in (list(pipes) if c % 2 else list(pipes)[::-1]):
             p, task = pipes[k], tasks[k]
             assert task is not None
-            w0, t_cpu = time.perf_counter(), time.thread_time()
+            w0, t_cpu = time.perf_counter(), time.process_time()
             res = p.step(frame)
-            cpu_s, wall_s = time.thread_time() - t_cpu, time.perf_counter() - w0
+            cpu_s, wall_s = time.process_time() - t_cpu, time.perf_counter() - w0
             task.record.cycles += 1
             decs[k] = dec = decide(p, exs[k], task, res, frame)
-            w0, t_cpu = time.perf_counter(), time.thread_time()
+            w0, t_cpu = time.perf_counter(), time.process_time()
             map_upkeep(p)  # both at the same point, so that both maps stay the same
             if k == "all_in_step":  # ... but charged to the step here, as when the step did it
-                cpu_s += time.thread_time() - t_cpu
+                cpu_s += time.process_time() - t_cpu
                 wall_s += time.perf_counter() - w0
             cpu[k].append(cpu_s)
             wall[k].append(wall_s)
