@@ -37,11 +37,8 @@ OUT = Path(__file__).resolve().parent / "results" / "live_step.json"
 
 def _all_worlds(pipe):
     """The step before: each world's behaviors inferred on its own, nothing remembered."""
-    from toolkit.nlu.spaces import WorldContext
-
     def behaviors(grounding, hyps):
-        return [(h, pipe.grounder._infer_behaviors(grounding, WorldContext(h)) if grounding.tree is not None and h.objects
-                 else []) for h in hyps]
+        return [(h, pipe.grounder.infer_behaviors(grounding, h)) for h in hyps]
 
     return behaviors
 

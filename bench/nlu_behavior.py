@@ -46,12 +46,12 @@ def random_world(n: int, rng: np.random.Generator) -> WorldHypothesis:
 
 def time_behaviors(grounder, groundings, world, repeats: int) -> float:
     for g in groundings:
-        grounder.behaviors(g, world)  # warm
+        grounder.infer_behaviors(g, world)  # warm
     ts = []
     for _ in range(repeats):
         for g in groundings:
             t0 = time.perf_counter_ns()
-            grounder.behaviors(g, world)
+            grounder.infer_behaviors(g, world)  # the inference itself, not the grounder's memory of it
             ts.append(time.perf_counter_ns() - t0)
     return statistics.median(ts) / 1e6
 

@@ -123,8 +123,6 @@ def test_behaviors_remembered_per_world_signature_match_fresh_inference(grounder
     grounding infers; a robot that moves so the nearest box changes gets a new answer, not the old one."""
     import numpy as np
 
-    from toolkit.nlu.spaces import WorldContext
-
     rng = np.random.default_rng(3)
     texts = ["retrieve the ball inside the box", "go to the box", "go to the box left of the table"]
     remembered = {t: grounder.ground(t) for t in texts}
@@ -140,7 +138,7 @@ def test_behaviors_remembered_per_world_signature_match_fresh_inference(grounder
             before = grounder.remembered_worlds(g)
             got = grounder.behaviors(g, w)
             hits += grounder.remembered_worlds(g) == before
-            assert got == grounder._infer_behaviors(g, WorldContext(w)), (t, k)  # what inference without memory gives
+            assert got == grounder.infer_behaviors(g, w), (t, k)  # what inference without memory gives
     assert hits > 0  # worlds that differ only where the model does not look were answered from memory
 
     g = grounder.ground("go to the box")

@@ -140,6 +140,12 @@ class Grounder:
                 memo.popitem(last=False)
         return out
 
+    def infer_behaviors(self, grounding: Grounding, world: WorldHypothesis) -> list[Behavior]:
+        """``behaviors`` inferred afresh, neither read from nor written to the memory (what it costs)."""
+        if grounding.tree is None or not world.objects:
+            return []
+        return self._infer_behaviors(grounding, WorldContext(world))
+
     def remembered_worlds(self, grounding: Grounding) -> int:
         """How many world signatures ``behaviors`` answers for ``grounding`` from memory."""
         with self._memo_lock:
