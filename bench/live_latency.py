@@ -194,7 +194,8 @@ class StatusLog:
             self.rows.append({"t_s": time.monotonic() - self.t0, "keyframes": d.get("keyframes"),
                               "keyframe_bytes": d.get("keyframe_bytes"), "cycles": d.get("cycles"),
                               "latency_s": d.get("latency_s"), "dropped_frames": d.get("dropped_frames"),
-                              "pose_nodes": d.get("pose_nodes"), "step_s": (d.get("timings_s") or {}).get("cycle")})
+                              "pose_nodes": d.get("pose_nodes"), "step_s": (d.get("timings_s") or {}).get("cycle"),
+                              "heap_in_use_mb": d.get("heap_in_use_mb"), "heap_free_mb": d.get("heap_free_mb")})
 
         self.t.subscribe(TOPIC_STATUS, on)
 
@@ -379,6 +380,14 @@ def main(argv=None) -> int:
     return 0
 
 
+def heap_slope(log: list[dict], after_s: float) -> float | None:
+    """MB per minute of the allocator's bytes in use over the statuses from ``after_s`` on."""
+    pts = [(r["t_s"], r["heap_in_use_mb"]) for r in log if r["t_s"] >= after_s and r.get("heap_in_use_mb") is not None]
+    if len(pts) < 3:
+        return None
+    return float(np.polyfit([t for t, _ in pts], [m for _, m in pts], 1)[0]) * 60
+
+
 def soak(args, work: Path) -> dict:
     cfg = work / "soak.toml"
     cfg.write_text(f"keyframe_capacity = {int(args.soak_keyframes)}\npose_window = {int(args.soak_pose_window)}\n", encoding="utf-8")
@@ -411,17 +420,24 @@ def soak(args, work: Path) -> dict:
            "step_p50_second_half_s": _median([r["step_s"] for r in log if r["t_s"] >= half]),
            "latency_p99_s": c["latency_p99_s"], "cycle_timing": ct, "cpu_s": e["cpu_s"], "bad_messages": c["bad_messages"],
            "keyframe_bytes_max": max((r["keyframe_bytes"] or 0 for r in log), default=None),
+           # the C allocator's bytes in use (memory.heap_stats, from the status): what a leak would show, apart
+           # from the free pool RSS also holds between the node's hand-backs
+           "heap_in_use_slope_after_both_bounds_mb_per_min": heap_slope(log, bound) if bound is not None else None,
+           "heap_in_use_mb": [{"t_s": round(r["t_s"], 1), "mb": r["heap_in_use_mb"], "free_mb": r["heap_free_mb"]}
+                              for r in log[:: max(1, len(log) // 120)] if r.get("heap_in_use_mb") is not None],
            "keyframes_over_time": [{"t_s": round(r["t_s"], 1), "keyframes": r["keyframes"], "bytes": r["keyframe_bytes"]}
                                    for r in log[:: max(1, len(log) // 120)]]}
     sl, sl2 = out["rss_slope_after_full_mb_per_min"], out["rss_slope_second_half_mb_per_min"]
     rss_full = next((x["rss_mb"] for x in s if full is not None and x["t_s"] >= full), None)
     steady = [x for x in s[:-1] if x["t_s"] <= args.soak] or s  # the last sample may fall in the shutdown
     sl3 = out["rss_slope_after_both_bounds_mb_per_min"]
+    hs = out["heap_in_use_slope_after_both_bounds_mb_per_min"]
     print(f"soak {args.soak:.0f} s (AP, keyframe_capacity {cap}, pose_window {win}): {c['cycles']} cycles, {out['tasks_ended']} tasks ended; "
           f"keyframe store full at {'-' if full is None else f'{full:.0f}'} s ({c['keyframes']} at the end, at most "
           f"{(out['keyframe_bytes_max'] or 0) / 1e6:.1f} MB of images), pose graphs at their window at "
           f"{'-' if window_full is None else f'{window_full:.0f}'} s (at most {out['pose_nodes_max']} nodes); "
-          f"RSS slope after both {'-' if sl3 is None else f'{sl3:+.2f}'} MB/min; RSS "
+          f"RSS slope after both {'-' if sl3 is None else f'{sl3:+.2f}'} MB/min (heap in use "
+          f"{'-' if hs is None else f'{hs:+.2f}'} MB/min); RSS "
           f"{s[0]['rss_mb'] if s else '?'} MB at 5 s, {'-' if rss_full is None else rss_full} MB when full, "
           f"{steady[-1]['rss_mb'] if steady else '?'} MB at {steady[-1]['t_s'] if steady else '?'} s; "
           f"slope after full {'-' if sl is None else f'{sl:+.2f}'} MB/min "

@@ -82,6 +82,10 @@ def _live_task2(procs, tmp_path, *, inject: bool, extra: list[str] = ()) -> tupl
     assert e["config"]["pose_window"] == e["counts"]["pose_window"] == 120  # a live run bounds its pose graphs
     assert 0 < e["counts"]["pose_nodes"] <= 120 + 10 + 1  # (a layer may wait a frame per other layer)
     assert 0 < e["counts"]["keyframe_bytes"] <= e["counts"]["keyframes"] * 320 * 240 * 5 * 1.01  # PNG pairs, at most raw
+    from toolkit.live.memory import heap_stats
+
+    if heap_stats():  # glibc: the allocator's counts ride along (a leak shows in them, not only in RSS)
+        assert e["counts"]["heap_in_use_mb"] > 50 and e["counts"]["heap_free_mb"] >= 0, e["counts"]
     assert rec.is_file() and not list(tmp_path.glob(".run.mcap*")), "no recording, or a temporary one left behind"
     return e, log_of(robot)
 

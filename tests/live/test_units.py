@@ -348,3 +348,31 @@ def test_the_frame_tf_tree_is_the_constructors_tree():
             assert a[0].tobytes() == b[0].tobytes() and a[1].tolist() == b[1].tolist(), (t, frame)
     f = L.take()
     assert f is not None and f.stamp_ns == T0 + 100 * MS
+
+
+def test_the_allocators_free_pages_are_given_back():
+    """``memory.heap_stats`` counts what the C allocator holds; ``release_free`` gives its free pages back:
+    after a burst of small allocations is freed, RSS drops and the bytes in use are what they were."""
+    from toolkit.live import memory
+
+    if not memory.heap_stats():
+        pytest.skip("not glibc: the live node reports no allocator counts there")
+
+    def rss_mb() -> float:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * 4096 / 1e6
+
+    memory.release_free()
+    base = memory.heap_stats()
+    # ~100 MB in 2-kB chunks: past Python's small-object allocator, under malloc's mmap threshold
+    burst = [bytes(2000) + bytes([i % 251]) for i in range(50_000)]
+    keep = burst[-1:]
+    grown = memory.heap_stats()
+    assert grown["heap_in_use_mb"] > base["heap_in_use_mb"] + 50
+    del burst
+    before = rss_mb()
+    freed = memory.heap_stats()
+    assert freed["heap_in_use_mb"] < base["heap_in_use_mb"] + 20  # freed ...
+    assert memory.release_free() >= 0.0
+    assert rss_mb() < before - 30, (before, rss_mb())  # ... and given back to the system
+    assert keep

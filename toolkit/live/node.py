@@ -43,6 +43,7 @@ from ..replay.metrics import RunMetrics, TaskRecord
 from ..sim.messages_ros import STRING
 from ..sim.record import TOPIC_INSTRUCTION
 from .codec import Codec, Undecodable
+from .memory import TRIM_EVERY_CYCLES, heap_stats, release_free
 from .frames import SUBSCRIBED, Latest
 from .outputs import marker_array
 from .recorder import Recorder
@@ -193,6 +194,8 @@ class PipelineNode:
         self._first_latency: float | None = None
         self._first_wall: float | None = None  # perf_counter when its first command went out
         self.grasped: list[str | None] = []  # the object the robot's arm reported, one per ended task
+        self._since_trim = 0
+        self.trim_s_max = 0.0  # the longest hand-back of the allocator's free pages (``memory.release_free``)
         for topic in SUBSCRIBED:
             transport.subscribe(topic, self.latest.on_message)
 
@@ -217,7 +220,7 @@ class PipelineNode:
             "task": self.task.text if self.task else None, "tasks_done": sum(1 for t in self.metrics.tasks if t.time_s is not None),
             "cycles": self.metrics.frames, "dropped_frames": c.dropped_frames, "bad_messages": dict(c.bad),
             "held": self.gate.reason, "motion": self._last_motion,
-            **self._keyframe_counts(),
+            **self._keyframe_counts(), **heap_stats(),
         }
         if res is not None:
             b = res.behavior
@@ -375,6 +378,10 @@ class PipelineNode:
 
         def report() -> None:  # once the first command is out: status, map and viewer cost no latency
             map_upkeep(pipe)
+            self._since_trim += 1
+            if self._since_trim >= TRIM_EVERY_CYCLES:  # RSS follows the heap in use, not its high-water mark
+                self._since_trim = 0
+                self.trim_s_max = max(self.trim_s_max, release_free())
             self.publish_status()
             top = pipe.top_world()
             target = res.behavior.target if res.behavior else None
@@ -508,7 +515,8 @@ class PipelineNode:
                   "executive_p50_s": _pct([c.decide_s for c in self.cycle_log], 50),
                   "cycle_timing": self.cycle_timing(),
                   "recorded_messages": self.recorder.messages if self.recorder else 0,
-                  **self._keyframe_counts()}
+                  "heap_release_s_max": round(self.trim_s_max, 5),
+                  **self._keyframe_counts(), **heap_stats()}
         extra: dict[str, Any] = {"grasped": list(self.grasped), "events": list(self.events)}
         if self.pipe is None:  # stopped before the pipeline was built
             return {"mode": self.config.mode, "source": {"kind": "live", "world": world, "dataset": None},
