@@ -23,7 +23,7 @@ from .spaces import WorldContext
 from .tree import Phrase
 
 MIN_BEHAVIOR_PROB = 1e-4  # behaviors below this (after normalizing) are left out of the distribution
-MEMO_WORLDS = 256  # world signatures whose behaviors are kept per grounding ...
+MEMO_WORLDS = 32  # world signatures whose behaviors are kept per grounding (16 already hit as often as 256) ...
 MEMO_GROUNDINGS = 4  # ... for the groundings used last
 
 
