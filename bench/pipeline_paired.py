@@ -96,7 +96,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-depth-obstacles", action="store_true", help="no camera obstacle layer (ablation)")
     ap.add_argument("--particles", type=int, default=None, help="default: 10 indoors, 20 outdoors (the paper)")
     ap.add_argument("--scan-matching", choices=SCAN_MATCHING, default="auto",
-                    help="the lidar corrects the odometry (planning/scanmatch.py); auto: indoors only (default)")
+                    help="the lidar corrects the odometry (planning/scanmatch.py); auto (default): on indoors, "
+                         "open outdoors")
     ap.add_argument("--tag", default="", help="results file suffix: bench/results/pipeline_paired-TAG.json")
     ap.add_argument("--rerun", action="store_true", help="run episodes already stored again (default: keep them)")
     ap.add_argument("--merge", nargs="+", default=[], metavar="JSON",

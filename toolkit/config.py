@@ -15,7 +15,7 @@ from .yamlpos import safe_load
 from .errors import ConfigError
 
 MODES = ("ap", "ep")
-SCAN_MATCHING = ("auto", "on", "off")
+SCAN_MATCHING = ("auto", "on", "off", "open")
 
 
 @dataclass(frozen=True)
@@ -34,9 +34,11 @@ class RunConfig:
     compute: str = "measured"  # the closed loop's clock: "measured" (wall time here) or a compute profile (husky-2019)
     commitment: bool = True  # the policy keeps its target while it makes headway (toolkit/planning/policy.py)
     depth_obstacles: bool = True  # the camera's depth image marks obstacles in the planning grid (planning/depth.py)
-    # the lidar corrects the odometry's drift before the map (planning/scanmatch.py): "on", "off", or "auto",
-    # on where the lidar sees walls: a caller that knows the world resolves it (``for_environment``:
-    # off outdoors, where sparse returns let the match slide), one that does not (replay, live) takes "on"
+    # the lidar corrects the odometry's drift before the map (planning/scanmatch.py): "on", "off", "open" or
+    # "auto". "on": matched, and the map's pose graphs trust the matched odometry (to centimetres on walls);
+    # "open": matched (in an open yard on the far returns of rocks and furniture), the map keeping its
+    # wheel-odometry noise (a sparse match is good to tenths of a metre); "auto": ``for_environment``
+    # resolves it for a world (on indoors, open outdoors), a caller that knows none (replay, live) takes "on"
     scan_matching: str = "auto"
     # > 0: each map particle's pose graph keeps at most this many pose nodes, older ones marginalized out
     # (mapping/metric.py; bounded memory over a long live run); 0 keeps all (replay and the closed loop)
@@ -72,11 +74,19 @@ class RunConfig:
         """Whether the pipeline matches scans ("auto" not resolved for a world counts as on)."""
         return self.scan_matching != "off"
 
+    @property
+    def trusts_scan_matching(self) -> bool:
+        """Whether the map's pose graphs weigh the matched odometry as good to centimetres ("on", and "auto"
+        not resolved for a world); "open" matches but keeps the wheel odometry's noise."""
+        return self.scan_matching in ("on", "auto")
+
     def for_environment(self, environment: str) -> "RunConfig":
-        """This config with "auto" scan matching resolved for a world's environment (indoor / outdoor)."""
+        """This config with "auto" scan matching resolved for a world's environment: "on" indoors, "open"
+        outdoors (the matcher takes the far returns there, ``planning.scanmatch.match_returns``, and the map
+        does not trust the sparse match to centimetres; before session 11 it was off outdoors)."""
         if self.scan_matching != "auto":
             return self
-        return self.replace(scan_matching="off" if environment == "outdoor" else "on")
+        return self.replace(scan_matching="open" if environment == "outdoor" else "on")
 
     def replace(self, **kw) -> "RunConfig":
         return dataclasses.replace(self, **kw)

@@ -95,7 +95,7 @@ def _drive_pipeline(scan_matching: bool):
 def test_the_pipeline_maps_and_localizes_on_the_scan_matched_pose_by_default():
     from toolkit.config import RunConfig
 
-    assert RunConfig().for_environment("indoor").scan_matches and not RunConfig().for_environment("outdoor").scan_matches
+    assert RunConfig().for_environment("indoor").scan_matches
     on, off = _drive_pipeline(True), _drive_pipeline(False)
     assert on[:, 0].max() > 0.3 and off[:, 0].max() > 0.3  # the odometry drifted in both
     late = slice(-20, None)

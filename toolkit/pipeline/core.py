@@ -63,7 +63,10 @@ class InstructResult:
 
 
 # scan-matched odometry is good to a few centimetres where wheel odometry drifts ~2 % of the distance: the
-# map's pose graphs weigh it accordingly, so detections of landmarks do not pull the poses off it
+# map's pose graphs weigh it accordingly, so detections of landmarks do not pull the poses off it. Not in an
+# open yard (RunConfig.scan_matching "open"): matched on a few far returns the heading holds, but the pose
+# is good to tenths of a metre, and graphs that trusted it to centimetres kept a ball seen frame after frame
+# from adding up to a landmark (outdoor 3 AP, matched on the near returns first: 247 cycles, 133 without the trust)
 SCAN_MATCHED_ODOMETRY: dict[str, Any] = {"odom_sigma_per_m": 0.003, "odom_yaw_sigma_per_rad": 0.003, "odom_yaw_sigma_per_m": 0.002,
                                          "pose_sigma_per_m": 0.01}
 
@@ -110,7 +113,7 @@ class Pipeline:
             mc = MapConfig(particles=config.particles, resample_threshold=config.resample_threshold,
                            sensing_range=self.sensing_range, bounds=self.bounds,
                            keyframe_stride=config.keyframe_stride, keyframe_capacity=config.keyframe_capacity,
-                           pose_window=config.pose_window, **(SCAN_MATCHED_ODOMETRY if config.scan_matches else {}))
+                           pose_window=config.pose_window, **(SCAN_MATCHED_ODOMETRY if config.trusts_scan_matching else {}))
             from ..mapping.streams import DecisionStreams
 
             # one stream per random decision (common random numbers): AP and EP differ only where maps do
@@ -123,7 +126,7 @@ class Pipeline:
         self.localize_with_map = localize_with_map
         self.robot_pose: Transform | None = None
         self.grid = grid or OccupancyGrid(self.bounds, grid_resolution_for(self.bounds))
-        self.scan_matcher = ScanMatcher() if config.scan_matches else None
+        self.scan_matcher = ScanMatcher(open_yard=config.scan_matching == "open") if config.scan_matches else None
         self.bumps: list[tuple[float, float]] = []  # shared with the executive (places it bumped into something)
         if policy is None:
             commitment = Commitment() if config.commitment else None

@@ -9,6 +9,18 @@ window of poses around the odometry's guess, coarse then fine, and the best pose
 the scan clearly better than the guess. ``ScanMatcher`` keeps the running correction (map <- believed
 map) that the pipeline applies to every frame's poses, so the map's particles, the lifter and the
 planner all work from the corrected odometry.
+
+Which returns (``match_returns``): among walls (the default) those within ``MAX_RANGE_M`` while there
+are ``MIN_RETURNS`` of them (the near returns sit on the grid's cells most precisely), else every return
+within ``FAR_RANGE_M`` when there are ``FAR_MIN_RETURNS``. In an open yard (``ScanMatcher(open_yard=True)``,
+``RunConfig.scan_matching`` "open") always every return within ``FAR_RANGE_M``: a scan there has a few
+dozen returns from rocks and furniture spread over 30 m, and many near returns come from one rock, which
+fixes no heading (the robot turns about it: 0.02 -> 0.19 rad in 20 cycles beside one, outdoor-far 18
+AP). The far ones are what fixes the heading (a 0.01 rad error moves a return 20 m out by 0.2 m, a cell
+or two): with only the near ones the matcher had nothing to work with outdoors, the wheel odometry's
+heading drift (the simulator's yaw bias, -0.007 rad per metre at seed 0) went uncorrected, 0.9-1.0 rad
+after 130-170 m, and the map re-mapped boxes it had already looked into at drifted places
+(docs/pipeline.md, "Scan matching").
 """
 
 from __future__ import annotations
@@ -25,11 +37,13 @@ from .grid import OccupancyGrid
 
 SIGMA_M = 0.15  # spread of the likelihood field around an occupied cell (wider than a cell: a smooth peak)
 MIN_SCANS = 10  # the grid must hold this many scans before it is matched against
-MIN_RETURNS = 40  # returns a scan needs (an open field gives nothing to match)
+MIN_RETURNS = 40  # returns within MAX_RANGE_M a scan needs to be matched on those alone
+FAR_RANGE_M = 20.0  # ... else every return within this (an open yard: rocks and furniture far apart)
+FAR_MIN_RETURNS = 15  # ... when there are this many (fewer: nothing to match)
 MIN_GAIN = 0.03  # the best pose must raise the mean likelihood by this much over the guess
 # the odometry's guess as a prior: a pose this far from it costs half the prior weight of likelihood
 PRIOR_XY_M, PRIOR_YAW, PRIOR_WEIGHT = 0.15, 0.04, 0.05
-MAX_RANGE_M = 8.0  # returns beyond this are too coarse on the grid's cells to help
+MAX_RANGE_M = 8.0  # the near returns, used alone where there are enough of them (walls around)
 BEAM_STRIDE = 3
 COARSE_XY_M, COARSE_STEPS = 0.06, 4  # +- 0.24 m
 COARSE_YAW, COARSE_YAW_STEPS = 0.012, 5  # +- 0.06 rad (3.4 degrees)
@@ -47,7 +61,8 @@ class Match:
 class ScanMatcher:
     """The running correction of the believed (odometry) pose by scan matching; see the module docstring."""
 
-    def __init__(self) -> None:
+    def __init__(self, open_yard: bool = False) -> None:
+        self.open_yard = open_yard  # match on every return within FAR_RANGE_M (``match_returns``)
         self.correction = Transform()  # map <- believed map
         self.matches = 0
         self.accepted = 0
@@ -62,8 +77,8 @@ class ScanMatcher:
         an accepted match moves the correction. None while the grid is too young or the scan too empty."""
         if grid.scans < MIN_SCANS:
             return None
-        pts = _returns(scan)
-        if len(pts) < MIN_RETURNS:
+        pts = match_returns(scan, open_yard=self.open_yard)
+        if pts is None:
             return None
         field = self._likelihood(grid)
         guess = self.corrected(believed)
@@ -90,11 +105,23 @@ def likelihood_field(grid: OccupancyGrid) -> np.ndarray:
     return np.exp(-0.5 * (d / SIGMA_M) ** 2)
 
 
-def _returns(scan: LaserScan) -> np.ndarray:
-    """(N, 2) return points in base_link."""
+def match_returns(scan: LaserScan, *, open_yard: bool = False) -> np.ndarray | None:
+    """The return points (base_link) a scan is matched on: the near ones where there are enough of them,
+    else the far ones too; in an open yard always the far ones too (the module docstring). None when there
+    are too few."""
+    if not open_yard:
+        pts = _returns(scan)
+        if len(pts) >= MIN_RETURNS:
+            return pts
+    pts = _returns(scan, FAR_RANGE_M)
+    return pts if len(pts) >= FAR_MIN_RETURNS else None
+
+
+def _returns(scan: LaserScan, max_range_m: float = MAX_RANGE_M) -> np.ndarray:
+    """(N, 2) return points in base_link, within ``max_range_m``."""
     r = np.asarray(scan.ranges, dtype=np.float64)[::BEAM_STRIDE]
     a = scan.angle_min + scan.angle_increment * np.arange(0, len(scan.ranges), BEAM_STRIDE)
-    ok = np.isfinite(r) & (r >= scan.range_min) & (r < min(scan.range_max, MAX_RANGE_M))
+    ok = np.isfinite(r) & (r >= scan.range_min) & (r < min(scan.range_max, max_range_m))
     local = np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok]), np.zeros(int(ok.sum()))], axis=1)
     return scan.sensor_pose.apply(local)[:, :2] if len(local) else np.zeros((0, 2))
 
