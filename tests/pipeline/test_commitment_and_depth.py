@@ -52,11 +52,26 @@ def test_a_clearly_better_target_takes_over_and_lost_evidence_releases_the_commi
     best = choose_committed([cand("a", 4.0, 1.0, 0.5), cand("b", 4.0, -1.0, 0.9, predicted=False)], robot, goal_of, dist_from(robot), c)
     assert best.behavior.target == "b" and c.switches == 1
     c2 = Commitment()
-    choose_committed([cand("a", 4.0, 1.0, 0.5), cand("b", 4.0, -1.0, 0.45)], robot, goal_of, dist_from(robot), c2)
-    # the kept place lost most of its probability (the map looked): the commitment lapses although the
-    # challenger is not 1.5 times better
-    best = choose_committed([cand("a", 4.0, 1.0, 0.2), cand("b", 4.0, -1.0, 0.25)], robot, goal_of, dist_from(robot), c2)
+    seen = dict(predicted=False)
+    choose_committed([cand("a", 4.0, 1.0, 0.5, **seen), cand("b", 4.0, -1.0, 0.45, **seen)], robot, goal_of, dist_from(robot), c2)
+    # the kept seen object lost most of its probability (the map looked): the commitment lapses although
+    # the challenger is not 1.5 times better
+    best = choose_committed([cand("a", 4.0, 1.0, 0.2, **seen), cand("b", 4.0, -1.0, 0.25, **seen)], robot, goal_of, dist_from(robot), c2)
     assert best.behavior.target == "b" and c2.lapses == 1
+
+
+def test_a_hypothesized_target_is_kept_through_particle_weight_swings_and_left_once_it_is_refuted():
+    robot = (0.0, 0.0)
+    c = Commitment()
+    # every particle drew its own new place (probability ~1/N each): the nearer one is taken
+    first = choose_committed([cand("a", 4.0, 1.0, 0.06), cand("b", 6.0, -1.0, 0.05)], robot, goal_of, dist_from(robot), c)
+    assert first.behavior.target == "a"
+    # renormalized weights halve the kept one's probability: nothing was learned about its place, it stays
+    best = choose_committed([cand("a", 4.0, 1.0, 0.025), cand("b", 6.0, -1.0, 0.06)], robot, goal_of, dist_from(robot), c)
+    assert best.behavior.target == "a" and c.lapses == 0
+    # a drop to a tenth (the place's hypothesis mostly refuted) still lapses
+    best = choose_committed([cand("a", 4.0, 1.0, 0.006), cand("b", 6.0, -1.0, 0.06)], robot, goal_of, dist_from(robot), c)
+    assert best.behavior.target == "b" and c.lapses == 1
 
 
 def test_the_goal_next_to_a_kept_target_does_not_jump_sides():
