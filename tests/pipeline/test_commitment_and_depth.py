@@ -60,8 +60,8 @@ def test_a_clearly_better_target_takes_over_and_lost_evidence_releases_the_commi
     assert best.behavior.target == "b" and c2.lapses == 1
 
 
-def test_a_hypothesized_target_is_kept_through_particle_weight_swings_and_left_once_it_is_refuted():
-    robot = (0.0, 0.0)
+def test_a_hypothesized_target_is_kept_through_particle_weight_swings_on_the_way_and_left_once_refuted():
+    robot = (0.0, 0.0)  # 3.2 m from the goal of "a": on its way
     c = Commitment()
     # every particle drew its own new place (probability ~1/N each): the nearer one is taken
     first = choose_committed([cand("a", 4.0, 1.0, 0.06), cand("b", 6.0, -1.0, 0.05)], robot, goal_of, dist_from(robot), c)
@@ -72,6 +72,12 @@ def test_a_hypothesized_target_is_kept_through_particle_weight_swings_and_left_o
     # a drop to a tenth (the place's hypothesis mostly refuted) still lapses
     best = choose_committed([cand("a", 4.0, 1.0, 0.006), cand("b", 6.0, -1.0, 0.06)], robot, goal_of, dist_from(robot), c)
     assert best.behavior.target == "b" and c.lapses == 1
+    # at the goal what the robot sees is evidence: half the probability gone lapses as for a seen target
+    at_goal = (2.5, 1.0)
+    c2 = Commitment()
+    choose_committed([cand("a", 4.0, 1.0, 0.06), cand("b", 6.0, -1.0, 0.05)], at_goal, goal_of, dist_from(at_goal), c2)
+    best = choose_committed([cand("a", 4.0, 1.0, 0.025), cand("b", 6.0, -1.0, 0.06)], at_goal, goal_of, dist_from(at_goal), c2)
+    assert c2.lapses == 1
 
 
 def test_the_goal_next_to_a_kept_target_does_not_jump_sides():

@@ -15,13 +15,15 @@ The chosen target is kept while the robot gains on it; a challenger takes over o
 fell below ``EVIDENCE_DROP`` of what it was when chosen (the map learned something), or the path to it
 grew ``HEADWAY_SLACK_M`` beyond the shortest it has been (the robot is not getting there).
 
-A hypothesized target lapses on evidence only below ``EVIDENCE_DROP_PREDICTED``: its probability is the
-weight of the one or few particles that drew it (about 1/N each where every particle drew its own new
-box in an open yard), which halves and doubles as the weights are renormalized, not because the map
-learned anything about that place; looking there refutes the hypothesis (it leaves the candidates) or
-marks the place looked at (``GoalPolicy.mark_looked``), and either ends the commitment anyway. At the
-seen targets' 0.5 the robot took up a new far-off hypothesis every few cycles in the yards and reached
-none (outdoor-far EP worlds 5, 7, 9: the first task out of cycles; docs/results.md, v8).
+While the robot is still on its way (the path to the kept goal longer than ``TRAVEL_M``) a hypothesized
+target lapses on evidence only below ``EVIDENCE_DROP_PREDICTED``: its probability is the weight of the
+one or few particles that drew it (about 1/N each where every particle drew its own new box in an open
+yard), which halves and doubles as the weights are renormalized, not because the map learned anything
+about a place the robot has not reached. With the seen targets' 0.5 the robot took up a new far-off
+hypothesis every cycle or two in the yards and reached none (outdoor-far EP worlds 5 and 9: the first
+task out of cycles; docs/results.md, v7). At the goal what the robot sees is evidence, and the 0.5
+holds: a place it cannot see into from there (clutter) is given up as its probability sinks, instead
+of being looked at until the cycles run out.
 """
 
 from __future__ import annotations
@@ -36,7 +38,8 @@ MERGE_DISTANCE_M = 0.5
 PSI_SCALE = 10.0
 SWITCH_MARGIN = 1.5
 EVIDENCE_DROP = 0.5
-EVIDENCE_DROP_PREDICTED = 0.2  # a hypothesized target's (see the module docstring)
+EVIDENCE_DROP_PREDICTED = 0.2  # a hypothesized target's while the robot travels to it (the module docstring)
+TRAVEL_M = 2.0  # path metres to the kept goal beyond which the robot is still travelling
 HEADWAY_SLACK_M = 1.0
 KEEP_RADIUS_M = 1.0  # the kept target is the candidate of its type and class this near (hypotheses move)
 
@@ -169,7 +172,8 @@ def choose_committed(candidates: Sequence[Candidate], robot_xy: tuple[float, flo
     kept_best = choose([kept], robot_xy, goal_of, distance)
     assert kept_best is not None
     d_kept = distance(kept_best.behavior.goal) if kept_best.behavior.goal else math.inf
-    drop = EVIDENCE_DROP_PREDICTED if kept.target.is_predicted else EVIDENCE_DROP
+    travelling = d_kept > TRAVEL_M
+    drop = EVIDENCE_DROP_PREDICTED if kept.target.is_predicted and travelling else EVIDENCE_DROP
     lapsed = (kept.probability < drop * commitment.probability
               or d_kept > commitment.best_distance_m + HEADWAY_SLACK_M)
     if lapsed:
