@@ -661,18 +661,34 @@ class SemanticMap:
             p.log_w = float(v)
 
     def _resample(self) -> None:
-        """Systematic resampling; copies share their metric layer until they diverge."""
+        """Systematic resampling; copies share their metric layer until they diverge.
+
+        With ``redraw_on_resample`` a particle's copies keep its seen map but drop its language
+        hypotheses, and draw them anew from the same proposal as every draw (seen containers by their
+        slots' miss evidence, a new one over unexplored space): a hypothesis no detection has touched
+        is a sample from that prior, and resampling would otherwise turn one such sample into all of the
+        belief (the policy then sends the robot across a yard to one random spot with probability 1)."""
         n = len(self.particles)
         w = self.weights()
         pos = (self.streams.uniform("resample", *self._next_event()) + np.arange(n)) / n
         idx = np.minimum(np.searchsorted(np.cumsum(w), pos), n - 1)
         taken: set[int] = set()
         new = []
+        redraw = False
         for i in idx:
             src = self.particles[int(i)]
-            new.append(src if int(i) not in taken else src.copy())
+            if int(i) not in taken:
+                new.append(src)
+            else:
+                c = src.copy()
+                if self.config.redraw_on_resample and c.predicted:
+                    c.predicted = []
+                    redraw = True
+                new.append(c)
             taken.add(int(i))
         for p in new:
             p.log_w = -math.log(n)
         self.particles = new
         self.resamples += 1
+        if redraw:
+            self._ensure_annotations()
