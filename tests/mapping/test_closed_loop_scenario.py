@@ -63,8 +63,9 @@ def test_closed_loop_with_drifting_odometry():
         step()
     for _ in range(3):
         step()
-    # one look from one bearing leaves the slot 1 - p_detect (0.15) of its prior (per-bearing saturation):
-    # the ball's mass there falls from 0.5 to about 0.15 / (0.15 + the other box's 0.87 + unexplored 0.78)
+    # one look from one bearing leaves the slot at most 1 - p_detect (0.15) of its prior (per-bearing
+    # saturation): about 0.15 / (0.15 + the other box's 0.87 + unexplored 0.78) = 0.09 of the ball's mass,
+    # and none once resampling has copied the particles that put the ball in the other box
     assert mass_near() < 0.12
     for wp in world.route:
         for _ in _drive(sim, wp):

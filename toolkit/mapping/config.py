@@ -54,8 +54,8 @@ class MapConfig:
     hypothesis_sigma_z: float = 0.10
     slot_sigma_xy: float = 0.12  # spread of a hypothesized object inside/on a seen object
     new_reference_weight: float = 1.0  # prior of "a new container" (times the unexplored fraction)
-    # a particle's copies made by resampling draw their language hypotheses anew (the first keeps them):
-    # what no one has seen is a draw from the prior, and N copies of one draw put all belief on one spot
+    # a particle's copies made by resampling draw their hypotheses over unexplored space anew (the first
+    # keeps them): such a hypothesis is one draw of a place, and N copies of it put all belief on one spot
     redraw_on_resample: bool = True
     grid_resolution: float = 0.25  # metres; the explored-space grid over bounds
     probe_height: float = 0.2  # metres above the floor where explored-space cells are probed

@@ -663,11 +663,14 @@ class SemanticMap:
     def _resample(self) -> None:
         """Systematic resampling; copies share their metric layer until they diverge.
 
-        With ``redraw_on_resample`` a particle's copies keep its seen map but drop its language
-        hypotheses, and draw them anew from the same proposal as every draw (seen containers by their
-        slots' miss evidence, a new one over unexplored space): a hypothesis no detection has touched
-        is a sample from that prior, and resampling would otherwise turn one such sample into all of the
-        belief (the policy then sends the robot across a yard to one random spot with probability 1)."""
+        With ``redraw_on_resample`` a particle's copies keep its seen map and the hypotheses placed in
+        seen objects, but drop those placed over unexplored space (and what hangs off them), which are
+        drawn anew from the same proposal as every draw: such a hypothesis is one sample of a position
+        anywhere in the unexplored space, and resampling would otherwise turn it into all of the belief
+        (the policy then sends the robot across a yard to one random spot with probability 1). A
+        hypothesis in a seen container is one of a few discrete choices the slot evidence already
+        weighs; redrawing those too spread the belief over nearby containers and the robot dithered
+        among them (docs/results.md, v9)."""
         n = len(self.particles)
         w = self.weights()
         pos = (self.streams.uniform("resample", *self._next_event()) + np.arange(n)) / n
@@ -681,9 +684,11 @@ class SemanticMap:
                 new.append(src)
             else:
                 c = src.copy()
-                if self.config.redraw_on_resample and c.predicted:
-                    c.predicted = []
-                    redraw = True
+                if self.config.redraw_on_resample:
+                    free = [q.id for q in c.predicted if q.parent is None]
+                    for pid in free:
+                        c.remove(pid)  # with what hangs off it: the ball in the new box
+                    redraw = redraw or bool(free)
                 new.append(c)
             taken.add(int(i))
         for p in new:
