@@ -2,7 +2,7 @@
 
     .venv/bin/python -m bench.pipeline_paired [--families indoor outdoor indoor-rooms indoor-clutter outdoor-far]
         [--worlds 0-19] [--seeds 0] [--compute husky-2019] [--no-commitment] [--no-depth-obstacles]
-        [--particles N] [--tag NAME]
+        [--particles N] [--redraw-unexplored] [--tag NAME]
 
 The issue's protocol is ``--worlds 0-19 --seeds 0 --compute husky-2019`` over all five families (200
 episodes). Each episode (family, world, seed, mode) is merged into
@@ -35,7 +35,8 @@ TARGET = {"indoor": 0.6, "outdoor": 0.5}
 
 def config_key(args) -> str:
     key = f"{args.compute}|commit={int(not args.no_commitment)}|depth={int(not args.no_depth_obstacles)}|p={args.particles or 'paper'}"
-    return key + f"|scan={args.scan_matching}"
+    key += f"|scan={args.scan_matching}"
+    return key + ("|redraw=1" if args.redraw_unexplored else "")  # keys of runs before the option stay as they were
 
 
 def summarize(episodes: dict, key: str) -> dict:
@@ -94,6 +95,9 @@ def main(argv=None) -> int:
     ap.add_argument("--compute", default="husky-2019", help="'measured' or a compute profile (default husky-2019)")
     ap.add_argument("--no-commitment", action="store_true", help="the plain argmax policy (ablation)")
     ap.add_argument("--no-depth-obstacles", action="store_true", help="no camera obstacle layer (ablation)")
+    ap.add_argument("--redraw-unexplored", action="store_true",
+                    help="resampling's copies draw their hypotheses over unexplored space anew (RunConfig "
+                         "redraw_unexplored; protocol v10)")
     ap.add_argument("--particles", type=int, default=None, help="default: 10 indoors, 20 outdoors (the paper)")
     ap.add_argument("--scan-matching", choices=SCAN_MATCHING, default="auto",
                     help="the lidar corrects the odometry (planning/scanmatch.py); auto (default): on indoors, "
@@ -137,7 +141,7 @@ def main(argv=None) -> int:
                         continue
                     cfg = RunConfig(mode=mode, particles=n, seed=seed, compute=args.compute,
                                     commitment=not args.no_commitment, depth_obstacles=not args.no_depth_obstacles,
-                                    scan_matching=args.scan_matching)
+                                    scan_matching=args.scan_matching, redraw_unexplored=args.redraw_unexplored)
                     t0, c0 = time.perf_counter(), time.process_time()
                     assert models is not None
                     run = run_closed_loop(world, cfg, pipeline_factory=models.pipeline_factory())

@@ -43,6 +43,9 @@ class RunConfig:
     # > 0: each map particle's pose graph keeps at most this many pose nodes, older ones marginalized out
     # (mapping/metric.py; bounded memory over a long live run); 0 keeps all (replay and the closed loop)
     pose_window: int = 0
+    # resampling's copies of a particle draw its hypotheses over unexplored space anew (MapConfig
+    # redraw_on_resample, docs/mapping.md); off: protocol v10 fixed 3 outdoor-far episodes and broke 7
+    redraw_unexplored: bool = False
 
     def __post_init__(self) -> None:
         _check_types(self)

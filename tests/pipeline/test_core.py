@@ -86,3 +86,12 @@ def test_first_instruction_does_not_reanalyze_and_grid_resolution_scales():
     assert r.reanalysis_s == 0.0 and not m.reanalyzed
     assert grid_resolution_for((0, 0, 8, 8)) == 0.1
     assert 0.1 < grid_resolution_for((0, 0, 40, 40)) <= 0.21
+
+
+@pytest.mark.parametrize("redraw", [False, True])
+def test_the_map_redraws_unexplored_hypotheses_as_the_run_config_says(redraw):
+    from toolkit.mapping.semantic_map import SemanticMap
+
+    p = Pipeline(RunConfig(particles=2, redraw_unexplored=redraw), (-2.0, -2.0, 10.0, 10.0), grounder=FakeGrounder(),
+                 bank=FakeBank(), lifter=FakeLifter())
+    assert isinstance(p.map, SemanticMap) and p.map.config.redraw_on_resample is redraw

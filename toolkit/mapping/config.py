@@ -55,8 +55,9 @@ class MapConfig:
     slot_sigma_xy: float = 0.12  # spread of a hypothesized object inside/on a seen object
     new_reference_weight: float = 1.0  # prior of "a new container" (times the unexplored fraction)
     # a particle's copies made by resampling draw their hypotheses over unexplored space anew (the first
-    # keeps them): such a hypothesis is one draw of a place, and N copies of it put all belief on one spot
-    redraw_on_resample: bool = True
+    # keeps them): such a hypothesis is one draw of a place, and N copies of it put all belief on one spot.
+    # Off by default: protocol v10 measured it (docs/results.md), a trade, not a gain
+    redraw_on_resample: bool = False
     grid_resolution: float = 0.25  # metres; the explored-space grid over bounds
     probe_height: float = 0.2  # metres above the floor where explored-space cells are probed
     # metric layer (GTSAM iSAM2, Pose2 robot poses)
