@@ -44,7 +44,7 @@ class RunConfig:
     # (mapping/metric.py; bounded memory over a long live run); 0 keeps all (replay and the closed loop)
     pose_window: int = 0
     # resampling's copies of a particle draw its hypotheses over unexplored space anew (MapConfig
-    # redraw_on_resample, docs/mapping.md); off: protocol v10 fixed 3 outdoor-far episodes and broke 7
+    # redraw_unexplored, docs/mapping.md); off: protocol v10 fixed 3 outdoor-far episodes and broke 7
     redraw_unexplored: bool = False
 
     def __post_init__(self) -> None:

@@ -1,5 +1,5 @@
 """Resampling's copies of a particle: hypotheses over unexplored space drawn anew with
-``redraw_on_resample``, hypotheses in seen containers copied as they are (docs/mapping.md)."""
+``redraw_unexplored``, hypotheses in seen containers copied as they are (docs/mapping.md)."""
 
 import math
 
@@ -24,7 +24,7 @@ def _map_after_one_look(redraw: bool) -> SemanticMap:
     world = load_world("indoor-controlled")
     sim = Simulator(world, seed=0)
     m = SemanticMap(MapConfig(particles=10, bounds=world.bounds, sensing_range=world.sensing_range,
-                              redraw_on_resample=redraw), np.random.default_rng(0))
+                              redraw_unexplored=redraw), np.random.default_rng(0))
     m.annotate(ANNOTATIONS)
     f = sim.frame()
     m.predict(sim.odom_pose, f.stamp_ns)

@@ -94,4 +94,4 @@ def test_the_map_redraws_unexplored_hypotheses_as_the_run_config_says(redraw):
 
     p = Pipeline(RunConfig(particles=2, redraw_unexplored=redraw), (-2.0, -2.0, 10.0, 10.0), grounder=FakeGrounder(),
                  bank=FakeBank(), lifter=FakeLifter())
-    assert isinstance(p.map, SemanticMap) and p.map.config.redraw_on_resample is redraw
+    assert isinstance(p.map, SemanticMap) and p.map.config.redraw_unexplored is redraw

@@ -57,7 +57,7 @@ class MapConfig:
     # a particle's copies made by resampling draw their hypotheses over unexplored space anew (the first
     # keeps them): such a hypothesis is one draw of a place, and N copies of it put all belief on one spot.
     # Off by default: protocol v10 measured it (docs/results.md), a trade, not a gain
-    redraw_on_resample: bool = False
+    redraw_unexplored: bool = False
     grid_resolution: float = 0.25  # metres; the explored-space grid over bounds
     probe_height: float = 0.2  # metres above the floor where explored-space cells are probed
     # metric layer (GTSAM iSAM2, Pose2 robot poses)

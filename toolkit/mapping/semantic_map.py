@@ -663,7 +663,7 @@ class SemanticMap:
     def _resample(self) -> None:
         """Systematic resampling; copies share their metric layer until they diverge.
 
-        With ``redraw_on_resample`` a particle's copies keep its seen map and the hypotheses placed in
+        With ``redraw_unexplored`` a particle's copies keep its seen map and the hypotheses placed in
         seen objects, but drop those placed over unexplored space (and what hangs off them), which are
         drawn anew from the same proposal as every draw: such a hypothesis is one sample of a position
         anywhere in the unexplored space, and resampling would otherwise turn it into all of the belief
@@ -684,7 +684,7 @@ class SemanticMap:
                 new.append(src)
             else:
                 c = src.copy()
-                if self.config.redraw_on_resample:
+                if self.config.redraw_unexplored:
                     free = [q.id for q in c.predicted if q.parent is None]
                     for pid in free:
                         c.remove(pid)  # with what hangs off it: the ball in the new box
