@@ -3,12 +3,15 @@
     .venv/bin/python -m bench.live_latency [--rate 1] [--camera-hz 15] [--latency-seconds 90]
                                            [--soak 60] [--soak-keyframes 24] [--soak-pose-window 48] [--soak-only]
 
-1. Transport: a 320x240 RGB-D frame (rgb8 Image + 16UC1 depth + camera_info + TF, clock, odometry)
+1. Transport: a 320x240 RGB-D frame with what the robot sends beside it (rgb8 Image + 16UC1 depth +
+   camera_info + TF, clock, odometry and a lidar scan; /tf_static once, latched, as the robot sends it)
    serialized with the codec, sent from a Zenoh router session to a client session over TCP on
    127.0.0.1, received, deserialized (``live.frames.Latest.on_message``, in Zenoh's thread) and
    assembled into a ``Frame`` (``Latest.take``: sync, TF lookups, pixels), timed per frame in parts;
    the process's CPU time per frame (both ends); against it the AP ``Pipeline.step`` on the same
-   frames, wall and CPU (target: transport <= 10 % of the AP step).
+   frames, wall and CPU (target: transport <= 10 % of the AP step). With the scan the step does the
+   live one's work (scan matching, the lidar's occupancy); the step on the same frames without their
+   scans, as this bench measured it before session 15, is reported beside it.
 2. Latency: robot process + ``aptk live run`` process, AP then EP, ``--latency-seconds`` each: the
    indoor world's second task first, then the soak's tasks in turn, so that the percentiles rest on
    tens of cycles, not a handful. At ``--rate`` 1 the robot clock is the wall clock. A decision's
@@ -30,6 +33,7 @@ Writes bench/results/live_latency.json (``--out`` elsewhere). The bench runs abo
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import subprocess
@@ -62,8 +66,8 @@ def transport_cost(n: int = 60) -> dict:
     from toolkit.live.transport import ZenohTransport, free_port
     from toolkit.messages import Frame
     from toolkit.sim import camera as cam
-    from toolkit.sim.messages_ros import CAMERA_INFO, IMAGE, ODOMETRY, TF
-    from toolkit.sim.record import TOPIC_DEPTH, TOPIC_INFO, TOPIC_ODOM, TOPIC_RGB, TOPIC_TF, TOPIC_TF_STATIC
+    from toolkit.sim.messages_ros import CAMERA_INFO, IMAGE, ODOMETRY, SCAN, TF
+    from toolkit.sim.record import TOPIC_DEPTH, TOPIC_INFO, TOPIC_ODOM, TOPIC_RGB, TOPIC_SCAN, TOPIC_TF, TOPIC_TF_STATIC
     from toolkit.sim.simulator import Simulator
     from toolkit.sim.world import load_world
     from toolkit.live.topics import CLOCK, TOPIC_CLOCK
@@ -76,7 +80,7 @@ def transport_cost(n: int = 60) -> dict:
         res = sim.render()
         # the simulated camera's millimetres (a RealSense hands them out so): sensor work, not transport
         depth_mm = np.clip(np.rint(res.depth * 1000.0), 0, 65535).astype(np.uint16)
-        renders.append((sim.clock_ns, res.rgb, depth_mm, sim.odom_pose, sim.map_to_odom))
+        renders.append((sim.clock_ns, res.rgb, depth_mm, sim.odom_pose, sim.map_to_odom, sim.scan()))
     port = free_port()
     robot = ZenohTransport(listen=[f"tcp/127.0.0.1:{port}"], router=True)
     client = ZenohTransport(connect=[f"tcp/127.0.0.1:{port}"])
@@ -92,20 +96,23 @@ def transport_cost(n: int = 60) -> dict:
             recv_ns.append(time.perf_counter_ns())
             got.set()
 
-    for tp in (TOPIC_CLOCK, TOPIC_TF, TOPIC_TF_STATIC, TOPIC_INFO, TOPIC_DEPTH, TOPIC_RGB, TOPIC_ODOM):
+    for tp in (TOPIC_CLOCK, TOPIC_TF, TOPIC_TF_STATIC, TOPIC_INFO, TOPIC_DEPTH, TOPIC_RGB, TOPIC_ODOM, TOPIC_SCAN):
         client.subscribe(tp, on)
     time.sleep(1.0)
+    # latched, as the robot sends it (once a second), not with every frame
+    robot.publish(TOPIC_TF_STATIC, codec.encode(M.tf([(renders[0][0], p, c, tf) for p, c, tf in cam.static_tf_chain()]), TF))
+    time.sleep(0.2)
     rows = []
     lost = not_ready = 0
     frames: list[Frame] = []
     cpu0 = time.process_time()
-    for i, (t_ns, rgb, depth_mm, odom, m2o) in enumerate(renders):
+    for i, (t_ns, rgb, depth_mm, odom, m2o, scan) in enumerate(renders):
         got.clear()
         t0 = time.perf_counter_ns()
         msgs = [(TOPIC_CLOCK, codec.encode(codec.clock(t_ns), CLOCK)),
-                (TOPIC_TF_STATIC, codec.encode(M.tf([(t_ns, p, c, tf) for p, c, tf in cam.static_tf_chain()]), TF)),
                 (TOPIC_TF, codec.encode(M.tf([(t_ns, "map", "odom", m2o), (t_ns, "odom", "base_link", odom)]), TF)),
                 (TOPIC_ODOM, codec.encode(M.odometry(t_ns, odom, 0.0, 0.0), ODOMETRY)),
+                (TOPIC_SCAN, codec.encode(M.scan(scan, cam.LASER_FRAME, 1 / 40), SCAN)),
                 (TOPIC_INFO, codec.encode(M.camera_info(t_ns, cam.OPTICAL_FRAME, sim.intrinsics), CAMERA_INFO)),
                 (TOPIC_DEPTH, codec.encode(M.image(t_ns, cam.OPTICAL_FRAME, depth_mm, "16UC1", TOPIC_DEPTH), IMAGE)),
                 (TOPIC_RGB, codec.encode(M.image(t_ns, cam.OPTICAL_FRAME, rgb, "rgb8", TOPIC_RGB), IMAGE))]
@@ -134,15 +141,22 @@ def transport_cost(n: int = 60) -> dict:
     cpu = (time.process_time() - cpu0) / max(1, len(rows))
     client.close()
     robot.close()
-    pipe = make_pipeline(RunConfig(mode="ap"), world.bounds, world.sensing_range)
-    pipe.instruct(TASK2, frames[0].stamp_ns)
-    steps, step_cpu = [], []
-    for f in frames:
-        t0, c0 = time.perf_counter(), time.process_time()
-        pipe.step(f)
-        steps.append(time.perf_counter() - t0)
-        step_cpu.append(time.process_time() - c0)
-    pipe.close()
+
+    def ap_steps(frames: list[Frame]) -> tuple[list[float], list[float]]:
+        pipe = make_pipeline(RunConfig(mode="ap"), world.bounds, world.sensing_range)
+        pipe.instruct(TASK2, frames[0].stamp_ns)
+        wall, cpu = [], []
+        for f in frames:
+            t0, c0 = time.perf_counter(), time.process_time()
+            pipe.step(f)
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+        pipe.close()
+        return wall, cpu
+
+    steps, step_cpu = ap_steps(frames)
+    # the same frames without their scans: the step the bench measured before it sent the scan
+    bare, _ = ap_steps([dataclasses.replace(f, scan=None) for f in frames])
     tot = float(np.median([r["total_s"] for r in rows]))
     step = float(np.median(steps))
 
@@ -154,6 +168,7 @@ def transport_cost(n: int = 60) -> dict:
             "transport_p50_s": tot, "transport_p99_s": float(np.percentile([r["total_s"] for r in rows], 99)),
             "transport_cpu_s_per_frame": cpu, "ap_step_p50_s": step, "ap_step_p99_s": float(np.percentile(steps, 99)),
             "ap_step_cpu_p50_s": float(np.median(step_cpu)), "transport_over_ap_step": tot / step,
+            "ap_step_without_scan_p50_s": float(np.median(bare)), "transport_over_ap_step_without_scan": tot / float(np.median(bare)),
             "transport_cpu_over_ap_step_cpu": cpu / float(np.median(step_cpu))}
 
 
@@ -325,8 +340,9 @@ def main(argv=None) -> int:
                   f"(serialize {tc['serialize_p50_s'] * 1e3:.2f}, send+receive+decode {tc['send_receive_p50_s'] * 1e3:.2f}, "
                   f"frame assembly {tc['assemble_p50_s'] * 1e3:.2f}), AP step p50 {tc['ap_step_p50_s'] * 1e3:.1f} ms: "
                   f"transport/AP step = {tc['transport_over_ap_step']:.3f} (target <= 0.10); CPU {tc['transport_cpu_s_per_frame'] * 1e3:.2f} ms "
-                  f"per frame (both ends) vs {tc['ap_step_cpu_p50_s'] * 1e3:.1f} ms per AP step = {tc['transport_cpu_over_ap_step_cpu']:.3f}",
-                  flush=True)
+                  f"per frame (both ends) vs {tc['ap_step_cpu_p50_s'] * 1e3:.1f} ms per AP step = {tc['transport_cpu_over_ap_step_cpu']:.3f}; "
+                  f"the step on the same frames without their scans {tc['ap_step_without_scan_p50_s'] * 1e3:.1f} ms "
+                  f"({tc['transport_over_ap_step_without_scan']:.3f})", flush=True)
             runs = {}
             for mode in ("ap", "ep"):
                 e = live_run(mode, args.rate, args.camera_hz, work, [TASK2] + list(SOAK_TASKS) * 50, timeout_s=args.latency_seconds,

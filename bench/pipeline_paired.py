@@ -2,12 +2,14 @@
 
     .venv/bin/python -m bench.pipeline_paired [--families indoor outdoor indoor-rooms indoor-clutter outdoor-far]
         [--worlds 0-19] [--seeds 0] [--compute husky-2019] [--no-commitment] [--no-depth-obstacles]
-        [--particles N] [--redraw-unexplored] [--tag NAME]
+        [--particles N] [--redraw-unexplored [auto|on|off]] [--tag NAME]
 
 The issue's protocol is ``--worlds 0-19 --seeds 0 --compute husky-2019`` over all five families (200
 episodes). Each episode (family, world, seed, mode) is merged into
 bench/results/pipeline_paired[-TAG].json as it finishes, so the protocol can run in parts; the summary
-is recomputed over everything stored for the configuration. Worlds run in order of their seed across the
+is recomputed over everything stored for the configuration. An episode's key is its configuration in
+its world's environment ("auto" resolved), so a configuration that comes to the same as another in a
+family (redraw "auto" is "off" indoors and "on" outdoors) finds its episodes there. Worlds run in order of their seed across the
 families (world 0 of every family, then world 1, ...), so a run cut short covers every family alike.
 The models are loaded once (``LoadedModels``: a snapshot, so a retraining mid-run cannot mix versions)
 and their hash is stored with each episode. Targets (issue 14): both tasks >= 90% for
@@ -21,9 +23,10 @@ import argparse
 import json
 import time
 from pathlib import Path
+from typing import Callable
 
 from toolkit.atomic import write_json_atomic
-from toolkit.config import SCAN_MATCHING, RunConfig
+from toolkit.config import REDRAW_UNEXPLORED, SCAN_MATCHING, RunConfig
 from toolkit.replay.closed_loop import LoadedModels, run_closed_loop
 from toolkit.replay.paired import pair_summary
 from toolkit.sim.generate import ENVIRONMENT, TEMPLATES, generate_world
@@ -33,16 +36,25 @@ RESULTS = Path(__file__).resolve().parent / "results"
 TARGET = {"indoor": 0.6, "outdoor": 0.5}
 
 
-def config_key(args) -> str:
+def config_key(args, environment: str | None = None) -> str:
+    """The run's configuration as a key. With ``environment``: the key of its episodes there, the redraw
+    resolved ("auto": on outdoors), so that runs whose settings come to the same in a world share its
+    episodes (runs before the option have no redraw in their keys, runs with it on ``|redraw=1``)."""
     key = f"{args.compute}|commit={int(not args.no_commitment)}|depth={int(not args.no_depth_obstacles)}|p={args.particles or 'paper'}"
     key += f"|scan={args.scan_matching}"
-    return key + ("|redraw=1" if args.redraw_unexplored else "")  # keys of runs before the option stay as they were
+    redraw = args.redraw_unexplored
+    if environment is None:
+        return key + ("" if redraw == "off" else f"|redraw={redraw}")
+    if redraw == "auto":
+        redraw = RunConfig(redraw_unexplored="auto").for_environment(environment).redraw_unexplored
+    return key + ("|redraw=1" if redraw == "on" else "")
 
 
-def summarize(episodes: dict, key: str) -> dict:
+def summarize(episodes: dict, key_of: Callable[[str], str]) -> dict:
+    """Per family, the paired summary of the episodes stored under ``key_of(family)``."""
     fams: dict[str, dict] = {}
     for ep in episodes.values():
-        if ep["config_key"] != key:
+        if ep["config_key"] != key_of(ep["family"]):
             continue
         fam = fams.setdefault(ep["family"], {})
         fam.setdefault((ep["world_seed"], ep["seed"]), {})[ep["mode"]] = ep["table1"]
@@ -64,13 +76,13 @@ def fmt_ci(r: dict) -> str:
     return f"{r['median']:.2f} [{r['lo']:.2f}, {r['hi']:.2f}] (n={r['n']})"
 
 
-def markdown(doc: dict, key: str) -> str:
+def markdown(doc: dict, key_of: Callable[[str], str]) -> str:
     """The docs' tables: per family (with the models each family's episodes ran on), then per episode."""
-    eps = sorted((e for e in doc["episodes"].values() if e["config_key"] == key),
+    eps = sorted((e for e in doc["episodes"].values() if e["config_key"] == key_of(e["family"])),
                  key=lambda e: (e["family"], e["world_seed"], e["seed"], e["mode"]))
     lines = ["| family | pairs | AP both tasks | EP both tasks | first task AP/EP, median [95% CI] (n) | second task AP/EP | models |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
-    for fam, s in summarize(doc["episodes"], key).items():
+    for fam, s in summarize(doc["episodes"], key_of).items():
         models = sorted({e["models"] for e in eps if e["family"] == fam})
         lines.append(f"| {fam} | {s['pairs']} | {s['ap_both_tasks']}/{s['pairs']} | {s['ep_both_tasks']}/{s['pairs']} | "
                      f"{fmt_ci(s['first_task_ap_over_ep'])} | {fmt_ci(s['second_task_ap_over_ep'])} | {', '.join(models)} |")
@@ -95,9 +107,10 @@ def main(argv=None) -> int:
     ap.add_argument("--compute", default="husky-2019", help="'measured' or a compute profile (default husky-2019)")
     ap.add_argument("--no-commitment", action="store_true", help="the plain argmax policy (ablation)")
     ap.add_argument("--no-depth-obstacles", action="store_true", help="no camera obstacle layer (ablation)")
-    ap.add_argument("--redraw-unexplored", action="store_true",
+    ap.add_argument("--redraw-unexplored",
+                    nargs="?", const="on", default="off", choices=REDRAW_UNEXPLORED,
                     help="resampling's copies draw their hypotheses over unexplored space anew (RunConfig "
-                         "redraw_unexplored; protocol v10)")
+                         "redraw_unexplored): off (default), on (given alone: protocol v10), auto (outdoors only)")
     ap.add_argument("--particles", type=int, default=None, help="default: 10 indoors, 20 outdoors (the paper)")
     ap.add_argument("--scan-matching", choices=SCAN_MATCHING, default="auto",
                     help="the lidar corrects the odometry (planning/scanmatch.py); auto (default): on indoors, "
@@ -113,7 +126,11 @@ def main(argv=None) -> int:
         args.families = []
     out = RESULTS / (f"pipeline_paired-{args.tag}.json" if args.tag else "pipeline_paired.json")
     doc = json.loads(out.read_text()) if out.is_file() else {"episodes": {}}
-    key = config_key(args)
+    key = config_key(args)  # the run's name; its episodes' keys are per environment
+
+    def key_of(family: str) -> str:
+        return config_key(args, ENVIRONMENT[family])
+
     for part in args.merge:
         other = json.loads(Path(part).read_text())
         doc["episodes"].update(other["episodes"])  # later files win: a re-run replaces an episode
@@ -135,7 +152,7 @@ def main(argv=None) -> int:
             for seed in seeds_of(args.seeds):
                 row = []
                 for mode in args.modes:
-                    ek = f"{key}|{fam}|{wseed}|{seed}|{mode}"
+                    ek = f"{key_of(fam)}|{fam}|{wseed}|{seed}|{mode}"
                     if ek in doc["episodes"] and not args.rerun:  # modeled clock: a re-run gives the same
                         row.append(f"{mode.upper()} stored")
                         continue
@@ -147,7 +164,7 @@ def main(argv=None) -> int:
                     run = run_closed_loop(world, cfg, pipeline_factory=models.pipeline_factory())
                     t = run.entry["table1"]
                     doc["episodes"][ek] = {
-                        "config_key": key, "family": fam, "world": world.name, "world_seed": wseed, "seed": seed,
+                        "config_key": key_of(fam), "family": fam, "world": world.name, "world_seed": wseed, "seed": seed,
                         "mode": mode, "table1": t, "counts": run.entry["counts"], "clock": run.entry["clock"]["name"],
                         "ledger": run.ledger(), "wall_s": time.perf_counter() - t0,
                         "cpu_s": time.process_time() - c0, "models": models.version}
@@ -158,7 +175,7 @@ def main(argv=None) -> int:
                                f"{time.perf_counter() - t0:.0f} s wall, {time.process_time() - c0:.0f} s CPU)")
                     write_json_atomic(out, doc)
                 print(f"{fam:15s} world {wseed:2d} seed {seed}: " + "; ".join(row), flush=True)
-    doc.setdefault("summaries", {})[key] = summarize(doc["episodes"], key)
+    doc.setdefault("summaries", {})[key] = summarize(doc["episodes"], key_of)
     write_json_atomic(out, doc)
     print(f"== {key} (clock {args.compute})")
     for fam, s in doc["summaries"][key].items():
@@ -166,7 +183,7 @@ def main(argv=None) -> int:
               f"first-task AP/EP median {fmt_ci(s['first_task_ap_over_ep'])} (target <= {s['target_ratio']}); "
               f"second-task {fmt_ci(s['second_task_ap_over_ep'])}")
     if args.markdown:
-        print(markdown(doc, key))
+        print(markdown(doc, key_of))
     print(f"wrote {out}")
     return 0
 

@@ -16,6 +16,7 @@ from .errors import ConfigError
 
 MODES = ("ap", "ep")
 SCAN_MATCHING = ("auto", "on", "off", "open")
+REDRAW_UNEXPLORED = ("auto", "on", "off")
 
 
 @dataclass(frozen=True)
@@ -44,13 +45,18 @@ class RunConfig:
     # (mapping/metric.py; bounded memory over a long live run); 0 keeps all (replay and the closed loop)
     pose_window: int = 0
     # resampling's copies of a particle draw its hypotheses over unexplored space anew (MapConfig
-    # redraw_unexplored, docs/mapping.md); off: protocol v10 fixed 3 outdoor-far episodes and broke 7
-    redraw_unexplored: bool = False
+    # redraw_unexplored, docs/mapping.md): "off" (default), "on", or "auto" (``for_environment``: on
+    # outdoors, off indoors; a caller that knows no environment, replay or live, takes off). Off: neither
+    # on nor auto finished more protocol episodes (docs/results.md, v10 and session 15's held-out worlds).
+    # true / false in a file mean on / off
+    redraw_unexplored: str = "off"
 
     def __post_init__(self) -> None:
         _check_types(self)
         if self.scan_matching not in SCAN_MATCHING:
             raise ConfigError(f"config: scan_matching must be one of {SCAN_MATCHING}, got {self.scan_matching!r}")
+        if self.redraw_unexplored not in REDRAW_UNEXPLORED:
+            raise ConfigError(f"config: redraw_unexplored must be one of {REDRAW_UNEXPLORED}, got {self.redraw_unexplored!r}")
         if self.mode not in MODES:
             raise ConfigError(f"config: mode must be one of {MODES}, got {self.mode!r}")
         if not (1 <= self.particles <= 10000):
@@ -83,13 +89,23 @@ class RunConfig:
         not resolved for a world); "open" matches but keeps the wheel odometry's noise."""
         return self.scan_matching in ("on", "auto")
 
+    @property
+    def redraws_unexplored(self) -> bool:
+        """Whether resampling redraws the unexplored-space hypotheses ("auto" not resolved counts as off)."""
+        return self.redraw_unexplored == "on"
+
     def for_environment(self, environment: str) -> "RunConfig":
-        """This config with "auto" scan matching resolved for a world's environment: "on" indoors, "open"
+        """This config with "auto" resolved for a world's environment. Scan matching: "on" indoors, "open"
         outdoors (the matcher takes the far returns there, ``planning.scanmatch.match_returns``, and the map
-        does not trust the sparse match to centimetres; before session 11 it was off outdoors)."""
-        if self.scan_matching != "auto":
-            return self
-        return self.replace(scan_matching="open" if environment == "outdoor" else "on")
+        does not trust the sparse match to centimetres; before session 11 it was off outdoors). The redraw
+        at resampling: "on" outdoors, "off" indoors (docs/mapping.md, docs/results.md v10 and v11)."""
+        outdoor = environment == "outdoor"
+        cfg = self
+        if cfg.scan_matching == "auto":
+            cfg = cfg.replace(scan_matching="open" if outdoor else "on")
+        if cfg.redraw_unexplored == "auto":
+            cfg = cfg.replace(redraw_unexplored="on" if outdoor else "off")
+        return cfg
 
     def replace(self, **kw) -> "RunConfig":
         return dataclasses.replace(self, **kw)
@@ -103,6 +119,8 @@ class RunConfig:
         unknown = sorted(set(d) - names)
         if unknown:
             raise ConfigError(f"{where}: unknown keys {unknown}; known keys are {sorted(names)}")
+        if isinstance(d.get("redraw_unexplored"), bool):  # the option's first form: a switch
+            d = {**d, "redraw_unexplored": "on" if d["redraw_unexplored"] else "off"}
         try:
             return RunConfig(**d)
         except TypeError as e:

@@ -5,6 +5,7 @@ import math
 import pytest
 
 from toolkit.config import RunConfig
+from toolkit.errors import ConfigError
 from toolkit.pipeline.core import Pipeline, PipelineError, grid_resolution_for
 
 from pipeline_fakes import FakeBank, FakeGrounder, FakeLifter, FakeMap, frame
@@ -88,10 +89,23 @@ def test_first_instruction_does_not_reanalyze_and_grid_resolution_scales():
     assert 0.1 < grid_resolution_for((0, 0, 40, 40)) <= 0.21
 
 
-@pytest.mark.parametrize("redraw", [False, True])
-def test_the_map_redraws_unexplored_hypotheses_as_the_run_config_says(redraw):
+@pytest.mark.parametrize("setting, environment, redraw", [("off", "outdoor", False), ("on", "indoor", True),
+                                                         ("auto", "outdoor", True), ("auto", "indoor", False),
+                                                         ("auto", None, False)])
+def test_the_map_redraws_unexplored_hypotheses_as_the_run_config_says(setting, environment, redraw):
     from toolkit.mapping.semantic_map import SemanticMap
 
-    p = Pipeline(RunConfig(particles=2, redraw_unexplored=redraw), (-2.0, -2.0, 10.0, 10.0), grounder=FakeGrounder(),
-                 bank=FakeBank(), lifter=FakeLifter())
+    cfg = RunConfig(particles=2, redraw_unexplored=setting)
+    if environment is not None:  # the closed loop resolves "auto" for its world; replay and live do not
+        cfg = cfg.for_environment(environment)
+    p = Pipeline(cfg, (-2.0, -2.0, 10.0, 10.0), grounder=FakeGrounder(), bank=FakeBank(), lifter=FakeLifter())
     assert isinstance(p.map, SemanticMap) and p.map.config.redraw_unexplored is redraw
+
+
+def test_the_redraw_setting_is_checked_and_a_file_may_give_it_as_a_switch():
+    assert RunConfig.from_dict({"redraw_unexplored": True}).redraw_unexplored == "on"
+    assert RunConfig.from_dict({"redraw_unexplored": False}).redraw_unexplored == "off"
+    assert RunConfig().for_environment("outdoor").redraw_unexplored == "off"  # the default is off everywhere
+    assert RunConfig(redraw_unexplored="auto").for_environment("outdoor").redraw_unexplored == "on"
+    with pytest.raises(ConfigError, match="redraw_unexplored must be one of"):
+        RunConfig(redraw_unexplored="sometimes")

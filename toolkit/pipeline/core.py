@@ -113,7 +113,7 @@ class Pipeline:
             mc = MapConfig(particles=config.particles, resample_threshold=config.resample_threshold,
                            sensing_range=self.sensing_range, bounds=self.bounds,
                            keyframe_stride=config.keyframe_stride, keyframe_capacity=config.keyframe_capacity,
-                           pose_window=config.pose_window, redraw_unexplored=config.redraw_unexplored,
+                           pose_window=config.pose_window, redraw_unexplored=config.redraws_unexplored,
                            **(SCAN_MATCHED_ODOMETRY if config.trusts_scan_matching else {}))
             from ..mapping.streams import DecisionStreams
 

@@ -458,7 +458,7 @@ def run_closed_loop(world, config: RunConfig, *, pipeline_factory: Callable | No
     from ..planning.goals import ViewGeometry
     from ..sim.camera import camera_in_base, default_intrinsics
 
-    config = config.for_environment(world.environment)  # "auto" scan matching: on indoors, open outdoors
+    config = config.for_environment(world.environment)  # "auto": scan matching on indoors, open outdoors; the redraw outdoors
     sim = simulator
     if sim is None:
         from ..sim.simulator import Simulator
