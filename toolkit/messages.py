@@ -204,9 +204,6 @@ class Behavior:
     probability: float = 1.0
     goal: tuple[float, float, float] | None = None  # x, y, yaw in the map frame
     target_is_predicted: bool = False
-    # where the target is (map frame), set with the goal: the target's id is one particle's, and the
-    # world the executive is handed (the top particle's) may not hold it
-    target_xy: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)

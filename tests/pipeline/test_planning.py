@@ -113,25 +113,6 @@ def test_policy_merges_particles_and_trades_probability_for_distance():
     assert best.target.id == "o2"
 
 
-def test_a_hypothesized_target_where_another_particle_saw_one_is_that_object():
-    seen = obj("o3", "ball", 4.0, 2.0)
-    w1 = WorldHypothesis((seen,), weight=0.2, particle=0)
-    # the other particles put the ball in the same box (a hypothesis) and one also far off
-    w2 = WorldHypothesis((obj("h1", "ball", 4.2, 2.1, predicted=True), obj("h2", "ball", 9.0, 9.0, predicted=True)),
-                         weight=0.5, particle=1)
-    w3 = WorldHypothesis((obj("h5", "ball", 3.9, 1.8, predicted=True),), weight=0.3, particle=2)
-    per_world = [(w1, [Behavior("retrieve", "o3", "ball", 1.0)]),
-                 (w2, [Behavior("retrieve", "h1", "ball", 0.6), Behavior("retrieve", "h2", "ball", 0.4)]),
-                 (w3, [Behavior("retrieve", "h5", "ball", 1.0)])]
-    cands = aggregate(per_world)
-    assert [c.target.id for c in cands] == ["o3", "h2"]
-    assert not cands[0].target.is_predicted and cands[0].particles == (0, 1, 2)
-    assert math.isclose(cands[0].probability, 0.2 + 0.3 + 0.3) and math.isclose(cands[1].probability, 0.2)
-    # hypotheses with no seen object near merge among themselves, as before
-    only = aggregate([(w2, per_world[1][1]), (w3, per_world[2][1])])
-    assert [c.target.id for c in only] == ["h1", "h2"] and only[0].particles == (1, 2)
-
-
 def test_executive_moves_then_looks_at_a_hypothesis_and_arrives_at_a_seen_target():
     g = OccupancyGrid((-5.0, -5.0, 5.0, 5.0), 0.1)
     ex = Executive(g, Controller(max_step_m=0.3))

@@ -67,7 +67,6 @@ NO_PATH_TO_FORGET = 2
 NO_PATH_TO_GIVE_UP = 4
 VERIFY_ANGLE_RAD = math.radians(40)
 VERIFY_KEEP_M = 1.0  # the behavior's target within this of the verified one counts as the same
-SAME_TARGET_M = 0.5  # a seen target of the class this near the last one is the same (policy.MERGE_DISTANCE_M)
 PROGRESS_WINDOW = 8  # cycles of "moving" that must get the robot at least MIN_PROGRESS_M from where it was
 MIN_PROGRESS_M = 0.4  # remembered collision spots (the oldest are forgotten: the robot may have been wrong)
 MAKE_ROOM_M = (-0.1, -0.2, -0.3, -0.4, 0.1, 0.2, 0.3)  # moves tried before a turn the body has no room for
@@ -110,22 +109,6 @@ class Verification:
     viewpoint: tuple[float, float]
     goal: tuple[float, float, float] | None
     hits: int = 0  # frames at the second viewpoint that confirmed the target
-
-
-def _target_ref(b: Behavior) -> tuple:
-    """What a behavior targets, to tell a new target from the same one. A seen target: its class and
-    place where the policy gave them (ids are one particle's: the best of several particles' landmarks of
-    one object changes id from cycle to cycle, and each change started the stall count afresh, so a
-    viewpoint the robot could not reach was never given up: outdoor world 12 EP). A hypothesis: its id."""
-    if b.target_xy is not None and not b.target_is_predicted:
-        return (b.target_class, b.target_xy)
-    return (b.target,)
-
-
-def _same_ref(a: tuple, b: tuple) -> bool:
-    if len(a) == 2 and len(b) == 2:
-        return a[0] == b[0] and math.dist(a[1], b[1]) < SAME_TARGET_M
-    return a == b
 
 
 @dataclass
@@ -199,9 +182,8 @@ class Executive:
             turn = self._guard((x, y, yaw), self.controller.turn(yaw, yaw + math.pi / 4))
             return self._emit_guarded(Motion(MotionStatus.EXPLORING, turn), (x, y, yaw))
         gx, gy, gyaw = behavior.goal
-        key = (_target_ref(behavior), round(gx, 1), round(gy, 1))
-        if (self._last_target is None or not _same_ref(key[0], self._last_target[0])
-                or math.dist(key[1:], self._last_target[1:]) > 0.3):
+        key = (behavior.target, round(gx, 1), round(gy, 1))  # ids of hypotheses are particle-local
+        if self._last_target is None or key[0] != self._last_target[0] or math.dist(key[1:], self._last_target[1:]) > 0.3:
             self._looks = 0
             self._target_stalls = 0
             self._last_target = key
@@ -360,12 +342,9 @@ class Executive:
         v = self.verification
         if v is None or behavior is None:
             return behavior
-        xy = behavior.target_xy
-        if xy is None:  # a behavior from elsewhere than the policy: its target in the world handed over
-            target = next((o for o in objects if o.id == behavior.target), None)
-            xy = (float(target.position[0]), float(target.position[1])) if target is not None else None
-        same = (not behavior.target_is_predicted and behavior.target_class == v.class_name and xy is not None
-                and math.dist(xy, v.target_xy) < VERIFY_KEEP_M)
+        target = next((o for o in objects if o.id == behavior.target), None)
+        same = (not behavior.target_is_predicted and behavior.target_class == v.class_name and target is not None
+                and math.dist(target.position[:2], v.target_xy) < VERIFY_KEEP_M)
         if not same:
             self.verification = None
             return behavior

@@ -2,13 +2,8 @@
 
 Each particle's world i gives p(beta | instruction, world_i); the particle weight is p(world_i).
 Behaviors of different particles that mean the same thing (same type, same class, targets within
-``MERGE_DISTANCE_M``) are merged, so the distribution is over behaviors in space, not over
-particle-local ids:  P(beta) = sum_i p(beta | ..., world_i) p(world_i). A hypothesized target where
-another particle has seen one of its class (the ball it puts in a box whose ball the other has mapped)
-is that object, and merges into it: apart, the two took turns as the best target, and each turn to the
-hypothesis ended the second look at the seen one (outdoor world 12 EP, protocol v10: the ball confirmed
-five times and never taken up). Seen targets stand for the merged behavior; hypothesized ones merge
-among themselves where no seen one is near.
+``MERGE_DISTANCE_M`` and both seen or both hypothesized) are merged, so the distribution is over
+behaviors in space, not over particle-local ids:  P(beta) = sum_i p(beta | ..., world_i) p(world_i).
 The policy picks beta* = argmax psi(beta) P(beta) with psi = exp(-d^2 / 10), d the distance from the
 robot to the behavior's goal (the paper's choice). With unmerged behaviors this is exactly the paper's
 argmax over (beta, i) of psi p(beta | ..., world_i) p(world_i).
@@ -74,13 +69,12 @@ def aggregate(per_world: Sequence[tuple[WorldHypothesis, Sequence[Behavior]]]) -
             except KeyError:
                 continue
             items.append((b.probability * world.weight, b, obj, world.particle))
-    # seen targets first, so that they form the clusters a hypothesized one near them joins
-    items.sort(key=lambda t: (t[2].is_predicted, -t[0], t[1].type, t[1].target, t[3]))
+    items.sort(key=lambda t: (-t[0], t[1].type, t[1].target, t[3]))
     clusters: list[list] = []  # [prob, behavior, obj, particles]
     for p, b, obj, part in items:
         for cl in clusters:
             cb, co = cl[1], cl[2]
-            if (cb.type == b.type and co.class_name == obj.class_name and (obj.is_predicted or not co.is_predicted)
+            if (cb.type == b.type and co.class_name == obj.class_name and co.is_predicted == obj.is_predicted
                     and math.dist(co.position[:2], obj.position[:2]) < MERGE_DISTANCE_M):
                 cl[0] += p
                 cl[3].append(part)
@@ -110,8 +104,7 @@ def choose(candidates: Sequence[Candidate], robot_xy: tuple[float, float],
         s = psi(d) * c.probability
         if best is None or s > best.score:
             b = replace(c.behavior, goal=goal, probability=c.probability, target_is_predicted=c.target.is_predicted,
-                        target_class=c.behavior.target_class or c.target.class_name,
-                        target_xy=(float(c.target.position[0]), float(c.target.position[1])))
+                        target_class=c.behavior.target_class or c.target.class_name)
             best = replace(c, behavior=b, score=s)
     return best
 
