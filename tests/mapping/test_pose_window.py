@@ -1,5 +1,6 @@
 """``pose_window``: a layer's pose graph stays bounded over a long run and its estimates stay right."""
 
+import gc
 import math
 
 import gtsam
@@ -9,6 +10,7 @@ from gtsam.symbol_shorthand import X
 
 from toolkit.config import RunConfig
 from toolkit.errors import ConfigError
+from toolkit.live.memory import heap_stats
 from toolkit.mapping import MapConfig, SemanticMap
 from toolkit.mapping.keys import Assoc
 from toolkit.mapping.metric import FrameObservations, MetricLayer
@@ -130,22 +132,34 @@ def test_a_copy_of_a_bounded_layer_goes_its_own_way_and_past_frames_link_to_kept
     assert np.hypot(est.x() - math.cos(0.06), est.y() - math.sin(0.06)) < 0.05
 
 
-def _rss_mb() -> float:
+def _memory_mb() -> float:
+    """The bytes the C allocator has handed out (glibc), else the resident size. RSS also holds the
+    allocator's free pool, whose size depends on what ran before in the process: measured so, this test
+    failed once in a full run and passed alone."""
+    gc.collect()
+    heap = heap_stats()
+    if heap:
+        return heap["heap_in_use_mb"]
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * 4096 / 1e6
+
+
+def _growth_mb(window: int, frames: int = 1200) -> float:
+    lay = MetricLayer(MapConfig(pose_window=window))
+    ids: dict = {}
+    for t, (fo, js, _) in enumerate(_layer_frames(frames)):
+        _apply(lay, fo, js, ids)
+        if t == 299:
+            base = _memory_mb()
+    if window:
+        assert len(lay.node_ids) <= window and lay.isam.getFactorsUnsafe().size() < 400
+    return _memory_mb() - base
 
 
 def test_memory_stays_flat_with_the_window():
     """1,200 frames with the window: the process's memory after the first 300 does not grow (without it
     each pose node holds about 12 KB of native memory: some 11 MB over these 900 frames)."""
-    lay = MetricLayer(MapConfig(pose_window=60))
-    ids: dict = {}
-    for t, (fo, js, _) in enumerate(_layer_frames(1200)):
-        _apply(lay, fo, js, ids)
-        if t == 299:
-            base = _rss_mb()
-    assert len(lay.node_ids) <= 60 and lay.isam.getFactorsUnsafe().size() < 400
-    assert _rss_mb() - base < 3.0
+    assert _growth_mb(60) < 3.0
 
 
 def test_the_window_is_off_by_default_and_checked():
