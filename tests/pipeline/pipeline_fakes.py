@@ -141,6 +141,11 @@ class FakeSim:
         self.clock_ns = 0
         self.x, self.y, self.yaw = start
         self.advanced = 0.0
+        self.taken = []
+
+    def take(self, object_id):
+        self.taken.append(object_id)
+        return True
 
     @property
     def true_pose(self):

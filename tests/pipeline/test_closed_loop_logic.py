@@ -36,6 +36,7 @@ def test_both_tasks_end_at_their_true_targets_and_the_clock_adds_up():
     assert t1.success and t2.success, (t1, t2)
     assert t1.error_m < 0.05 and t2.error_m < 0.05
     assert t1.chosen_target == "obj_ball_1" and t2.chosen_target == "obj_crackers_1"
+    assert sim.taken == ["ball_1", "crackers_1"]  # each grasp took its object out of the world
     assert ARM_S["retrieve"] <= t1.arm_s < ARM_S["retrieve"] + 5.0
     # The robot looks at (3, 3), finds nothing, heads for (5.5, 3.5), sees the ball and goes to it.
     end = out.trajectory[-1]

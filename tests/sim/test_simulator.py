@@ -107,3 +107,18 @@ def test_lidar_range_to_wall(world):
     noisy = Lidar(world, seed=1).scan(Transform.from_xy_yaw(2.0, 3.0, 0.0), 0)
     d = noisy.ranges[500:580] - scan.ranges[500:580]
     assert 0.003 < d.std() < 0.03
+
+
+def test_a_taken_object_is_seen_no_more(world):
+    """The arm took the barrel: the lidar beam that hit it reaches the wall behind, the camera shows
+    the floor where it stood, and its truth row says where it went; other objects stay."""
+    s = Simulator(world, seed=0, width=160, height=120, noise=False)
+    s._true = [2.42, 3.0, math.pi / 2]  # facing the barrel at y = 5, 2 m ahead
+    left_before = s.scan().ranges[BEAMS // 2]
+    ids_before = s.render().object_ids
+    assert (ids_before == 0).sum() > 100  # the barrel fills part of the view
+    assert s.take("barrel_1") and s.taken == ["barrel_1"]
+    assert not s.take("barrel_1") and not s.take("no_such_object")
+    assert s.scan().ranges[BEAMS // 2] > left_before + 0.3  # the beam goes on past where the barrel was
+    assert (s.render().object_ids == 0).sum() == 0
+    assert s.world.object("barrel_1").position[2] < 0  # under the floor, its index kept

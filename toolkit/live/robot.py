@@ -229,7 +229,7 @@ class RobotNode:
         x, y, yaw = tp.translation[0], tp.translation[1], tp.yaw
         best = None
         for o in self.world.objects:
-            if o.class_name != cls:
+            if o.class_name != cls or o.id in self.sim.taken:
                 continue
             d = math.hypot(o.position[0] - x, o.position[1] - y)
             bearing = (math.atan2(o.position[1] - y, o.position[0] - x) - yaw + math.pi) % (2 * math.pi) - math.pi
@@ -239,6 +239,7 @@ class RobotNode:
         if best is None:
             return {"success": False, "object": None, "duration_s": arm, "reason": f"no {cls} within reach ahead"}
         arm += max(0.0, best[0] - GRASP_DISTANCE_M) / APPROACH_SPEED_MPS
+        self.sim.take(best[1])  # in the gripper: the cameras no longer see it where it was
         return {"success": True, "object": best[1], "distance_m": round(best[0], 3), "duration_s": arm}
 
     # -- state --------------------------------------------------------------------------------------
@@ -250,7 +251,8 @@ class RobotNode:
         write_json_atomic(self.state_path, {"world": self.world.name,
                                             "true": [tp.translation[0], tp.translation[1], tp.yaw],
                                             "odom": [op.translation[0], op.translation[1], op.yaw],
-                                            "clock_ns": s.clock_ns, "wall_time": time.time(), "rate": self.rate})
+                                            "clock_ns": s.clock_ns, "wall_time": time.time(), "rate": self.rate,
+                                            "taken": list(s.taken)})
 
     def _resume(self, d: dict) -> None:
         if d.get("world") != self.world.name:
@@ -260,3 +262,6 @@ class RobotNode:
         s._true, s._odom = [float(v) for v in d["true"]], [float(v) for v in d["odom"]]
         gap = max(0.0, time.time() - float(d["wall_time"])) * float(d.get("rate", self.rate))
         s.clock_ns = int(d["clock_ns"]) + int(gap * 1e9)
+        taken = d.get("taken", [])
+        for oid in taken if isinstance(taken, list) else []:  # what the arm took before the restart stays taken
+            s.take(str(oid))

@@ -21,7 +21,8 @@ retrieve). The grasp succeeds (``grasp_ok``) when the true target lies ahead (wi
 heading) and no farther than ``MAX_APPROACH_M``. The task counts as a success when the mapped target,
 carried into the true map frame by the odometry error of the moment, lies within
 ``TARGET_TOLERANCE_M`` of the task's true target, the behavior type is the task's, and the grasp (if
-any) succeeds.
+any) succeeds. A successful grasp takes the object out of the simulated world (``Simulator.take``):
+the next task's frames no longer show the ball the robot stowed.
 """
 
 from __future__ import annotations
@@ -72,6 +73,8 @@ class SimSource(Protocol):
     def frame(self) -> Frame: ...
 
     def advance(self, v_mps: float, w_radps: float, dt_s: float) -> bool: ...
+
+    def take(self, object_id: str) -> bool: ...
 
 
 @dataclass(frozen=True)
@@ -361,6 +364,8 @@ class _Episode:
             if arm > 0:
                 ok = ok and grasp_ok(truth, tp)
         rec.success = bool(ok)
+        if ok and arm > 0 and truth is not None:  # the arm has it: it is not where it was any more
+            self.sim.take(truth.id)
         rec.time_s = self.now_s() - rec.start_s
         err = rec.error_m if rec.error_m is not None else float("nan")
         self.log(f"task {k + 1} {'done' if ok else 'FAILED'}: {b.type} {b.target_class} in {rec.time_s:.1f} s "

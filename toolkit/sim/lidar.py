@@ -38,6 +38,11 @@ class Lidar:
         self.sensor_pose = laser_in_base()
         self._rays = np.empty((BEAMS, 6), np.float32)
 
+    def use_model(self, model: SceneModel) -> None:
+        """Cast into ``model``'s scene from now on (the world changed: an object was taken)."""
+        self.model = model
+        self.world = model.world
+
     def scan(self, base_pose: Transform, stamp_ns: int) -> LaserScan:
         """One sweep from the robot at ``base_pose`` (map <- base_link), ranges in the laser frame."""
         pose = base_pose @ self.sensor_pose

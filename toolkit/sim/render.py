@@ -203,12 +203,7 @@ class Renderer:
         # the same bank times the RGB sigma (the same float32 products a per-frame multiply would give)
         self._bank_rgb = self._bank * np.float32(RGB_NOISE_SIGMA) if noise else None
         self.background = np.array(BACKGROUND[world.environment], np.float32)
-        self.model = model if model is not None else SceneModel(world)
-        m = self.model
-        self.scene = m.scene
-        self._n_geom, self._geom_object, self._geom_cos, self._geom_sin = m.n_geom, m.geom_object, m.geom_cos, m.geom_sin
-        self._geom_center, self._tri_offset, self._tri_mat = m.geom_center, m.tri_offset, m.tri_mat
-        self._mat_a, self._mat_d, self._mat_kind, self._mat_scale = m.mat_a, m.mat_d, m.mat_kind, m.mat_scale
+        self.use_model(model if model is not None else SceneModel(world))
         k = self.intrinsics
         u, v = np.meshgrid(np.arange(k.width) + 0.5, np.arange(k.height) + 0.5)
         # unnormalized directions with unit optical-axis component: t_hit is then the depth itself
@@ -216,11 +211,21 @@ class Renderer:
         self._inv_dir_norm = (1.0 / np.linalg.norm(self._dirs_cam, axis=1)).astype(np.float32)
         self._dcx = np.ascontiguousarray(self._dirs_cam[:, 0])
         self._dcy = np.ascontiguousarray(self._dirs_cam[:, 1])
-        self._gcx, self._gcy, self._gcz = (np.ascontiguousarray(m.geom_center[:, j]) for j in range(3))
         self._rays = np.empty((k.height * k.width, 6), np.float32)
         n_px = k.height * k.width
         # float32 scratch reused every frame (the arrays a RenderResult hands out are always fresh)
         self._f = [np.empty(n_px, np.float32) for _ in range(6)]
+
+    def use_model(self, model: SceneModel) -> None:
+        """Render ``model``'s scene from now on (the world changed: an object was taken); the noise
+        generator goes on as it was."""
+        self.model = m = model
+        self.world = model.world
+        self.scene = m.scene
+        self._n_geom, self._geom_object, self._geom_cos, self._geom_sin = m.n_geom, m.geom_object, m.geom_cos, m.geom_sin
+        self._geom_center, self._tri_offset, self._tri_mat = m.geom_center, m.tri_offset, m.tri_mat
+        self._mat_a, self._mat_d, self._mat_kind, self._mat_scale = m.mat_a, m.mat_d, m.mat_kind, m.mat_scale
+        self._gcx, self._gcy, self._gcz = (np.ascontiguousarray(m.geom_center[:, j]) for j in range(3))
 
     def _normals(self, n: int, bank: np.ndarray | None = None) -> np.ndarray:
         start = int(self.rng.integers(0, NOISE_BANK - n))

@@ -11,7 +11,7 @@ current clock: the pixels come from the true pose, the poses in the Frame are th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -26,6 +26,7 @@ MAX_V = 1.0  # m/s, Husky A200
 MAX_W = 2.0  # rad/s
 FOOTPRINT = (0.99, 0.67)  # Husky A200 length x width, metres
 SUBSTEP_S = 0.05  # collision checks at least this often along a motion
+TAKEN_Z_M = -5.0  # where a taken object goes: under the floor slab, out of every camera ray and lidar beam
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,7 @@ class Simulator:
         self._rect_c = np.array([r.mean(0) for r in self._obstacle_rects]).reshape(-1, 2)
         self._rect_r = np.array([np.linalg.norm(r - r.mean(0), axis=1).max() for r in self._obstacle_rects])
         self._robot_r = math.hypot(*FOOTPRINT) / 2
+        self.taken: list[str] = []  # objects the arm took (``take``), in order
 
     # --- state ----------------------------------------------------------------------------------
     @property
@@ -162,6 +164,26 @@ class Simulator:
             raise ValueError("the clock cannot go backwards")
         self.clock_ns = int(stamp_ns)
         self.velocity = (0.0, 0.0)
+
+    # --- the arm --------------------------------------------------------------------------------
+    def take(self, object_id: str) -> bool:
+        """The arm took ``object_id`` (a retrieve or pickup that succeeded): from now on the cameras and
+        the lidar no longer see it where it was, as a real robot's would not see the ball it stowed.
+        Until session 15 a taken object stayed, and the detectors saw the retrieved ball in its box during
+        the next task. The object keeps its place in ``world.objects`` (render ids index it), moved out of
+        sight under the floor. False for an id the world does not hold or one taken already."""
+        objs = list(self.world.objects)
+        i = next((k for k, o in enumerate(objs) if o.id == object_id), None)
+        if i is None or object_id in self.taken:
+            return False
+        o = objs[i]
+        objs[i] = replace(o, position=(o.position[0], o.position[1], TAKEN_Z_M))
+        self.world = replace(self.world, objects=tuple(objs))
+        self.model = SceneModel(self.world)
+        self.renderer.use_model(self.model)
+        self.lidar.use_model(self.model)
+        self.taken.append(object_id)
+        return True
 
     # --- sensing --------------------------------------------------------------------------------
     def render(self) -> RenderResult:
