@@ -98,7 +98,8 @@ class RunConfig:
         """This config with "auto" resolved for a world's environment. Scan matching: "on" indoors, "open"
         outdoors (the matcher takes the far returns there, ``planning.scanmatch.match_returns``, and the map
         does not trust the sparse match to centimetres; before session 11 it was off outdoors). The redraw
-        at resampling: "on" outdoors, "off" indoors (docs/mapping.md, docs/results.md v10 and v11)."""
+        at resampling: "on" outdoors, "off" indoors (docs/mapping.md; docs/results.md, v10 and the held-out
+        worlds)."""
         outdoor = environment == "outdoor"
         cfg = self
         if cfg.scan_matching == "auto":

@@ -122,3 +122,4 @@ def test_a_taken_object_is_seen_no_more(world):
     assert s.scan().ranges[BEAMS // 2] > left_before + 0.3  # the beam goes on past where the barrel was
     assert (s.render().object_ids == 0).sum() == 0
     assert s.world.object("barrel_1").position[2] < 0  # under the floor, its index kept
+    assert not s.collides(2.42, 5.0, 0.0)  # and the body no longer hits it where it stood

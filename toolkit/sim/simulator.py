@@ -79,12 +79,18 @@ class Simulator:
         self.velocity = (0.0, 0.0)  # commanded and achieved (v, w) of the last advance
         self.collided = False
         self.distance_m = 0.0
-        self._obstacle_rects = [o.footprint() for o in world.obstacles] + [o.footprint() for o in world.objects if o.parent is None]
+        self._robot_r = math.hypot(*FOOTPRINT) / 2
+        self.taken: list[str] = []  # objects the arm took (``take``), in order
+        self._collision_shapes()
+
+    def _collision_shapes(self) -> None:
+        """The footprints the body can hit: obstacles and the objects on the floor (not the taken ones)."""
+        w = self.world
+        self._obstacle_rects = [o.footprint() for o in w.obstacles] + [
+            o.footprint() for o in w.objects if o.parent is None and o.id not in self.taken]
         # broad phase: bounding circles, so the exact test runs only for the few things nearby
         self._rect_c = np.array([r.mean(0) for r in self._obstacle_rects]).reshape(-1, 2)
         self._rect_r = np.array([np.linalg.norm(r - r.mean(0), axis=1).max() for r in self._obstacle_rects])
-        self._robot_r = math.hypot(*FOOTPRINT) / 2
-        self.taken: list[str] = []  # objects the arm took (``take``), in order
 
     # --- state ----------------------------------------------------------------------------------
     @property
@@ -168,10 +174,11 @@ class Simulator:
     # --- the arm --------------------------------------------------------------------------------
     def take(self, object_id: str) -> bool:
         """The arm took ``object_id`` (a retrieve or pickup that succeeded): from now on the cameras and
-        the lidar no longer see it where it was, as a real robot's would not see the ball it stowed.
-        Until session 15 a taken object stayed, and the detectors saw the retrieved ball in its box during
-        the next task. The object keeps its place in ``world.objects`` (render ids index it), moved out of
-        sight under the floor. False for an id the world does not hold or one taken already."""
+        the lidar no longer see it where it was, and the body no longer hits it, as a real robot's would
+        not see the ball it stowed (left in place, the detectors took the retrieved ball in its box for
+        something else in the next task). The object keeps its place in ``world.objects`` (render ids
+        index it), moved out of sight under the floor. False for an id the world does not hold or one
+        taken already."""
         objs = list(self.world.objects)
         i = next((k for k, o in enumerate(objs) if o.id == object_id), None)
         if i is None or object_id in self.taken:
@@ -183,6 +190,7 @@ class Simulator:
         self.renderer.use_model(self.model)
         self.lidar.use_model(self.model)
         self.taken.append(object_id)
+        self._collision_shapes()
         return True
 
     # --- sensing --------------------------------------------------------------------------------
