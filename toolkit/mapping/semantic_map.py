@@ -150,22 +150,33 @@ class SemanticMap:
                 self.annotations.append(a)
         self._ensure_annotations()
 
-    def give_up(self, xy, radius: float = 0.6) -> int:
+    def give_up(self, xy, radius: float = 0.6, unconfirmed: str | None = None, looks: int = 0) -> int:
         """The robot looked at ``xy`` (or could not get there) and found nothing it believes: refute the
         hypotheses within ``radius`` in every particle (and what hangs off them) and the uncertain
         landmarks there, and count the place as explored, so annotations are hypothesized elsewhere.
-        Believed landmarks stay. Returns how many hypotheses and landmarks were refuted."""
+
+        Believed landmarks stay, but those of class ``unconfirmed`` (a seen target the robot went to
+        and did not detect from its goal ``looks`` times) are doubted by ``looks`` visible misses: the
+        visibility model may hold the spot unseen from every goal the robot can reach (low, inside a
+        box), and then nothing else would ever weaken a false landmark there. A second give-up refutes
+        it; good views bring a real one back. Returns how many hypotheses and landmarks were refuted."""
         xy = np.asarray(xy, dtype=float)[:2]
         done = 0
         layers = {id(p.layer): p.layer for p in self.particles}
         floor = logit(self.config.exist_floor)
+        doubted = CLASS_NAMES.index(unconfirmed) if unconfirmed in BY_NAME and looks > 0 else None
         for lay in layers.values():
             if not lay.size:
                 continue
-            near = np.nonzero((np.linalg.norm(lay.mean[:, :2] - xy, axis=1) <= radius) & lay.kept() & ~lay.existing())[0]
+            here = np.linalg.norm(lay.mean[:, :2] - xy, axis=1) <= radius
+            near = np.nonzero(here & lay.kept() & ~lay.existing())[0]
             if len(near):
                 lay.add_existence(near, np.minimum(floor - 0.5 - lay.exist[near], 0.0))
                 done += len(near)
+            if doubted is not None:
+                believed = np.nonzero(here & lay.existing() & (lay.classes() == doubted))[0]
+                if len(believed):
+                    lay.add_existence(believed, np.full(len(believed), looks * self._full_view_miss(doubted)))
         slots = {}
         for p in self.particles:
             for q in [q for q in p.predicted if np.hypot(*(q.mean[:2] - xy)) <= radius]:
@@ -484,6 +495,12 @@ class SemanticMap:
     def _sector_cap(self, cls) -> np.ndarray:
         """The most miss evidence one bearing sector gives class(es) ``cls``: ``sector_looks`` confident looks."""
         return self.config.sector_looks * np.log1p(-self._p_detect[cls])
+
+    def _full_view_miss(self, cls: int) -> float:
+        """The existence evidence of one frame that sees a landmark of class ``cls`` fully and does not
+        detect it (``_seen_apply`` at visibility 1)."""
+        p = float(self._p_detect[cls])
+        return math.log1p(-p) - math.log1p(-self.config.false_detection_rate * p / self.config.p_detect)
 
     def _expected_log_miss(self, vis: np.ndarray, cls) -> np.ndarray:
         """log P(no detection) of objects of class(es) ``cls`` visible by ``vis``."""

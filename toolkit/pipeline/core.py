@@ -313,15 +313,17 @@ class Pipeline:
             return top.robot_pose
         return frame.base_pose
 
-    def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None) -> None:
+    def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None,
+                    unconfirmed: str | None = None, looks: int = 0) -> None:
         """The executive looked at a target's place for a while without the map confirming (or refuting)
         it, or could not get to its goal: the policy discounts behaviors targeting that place from now on
         and avoids ``viewpoint`` for goals there (a safety net beside the map's own negative evidence, for
         places the camera cannot see into from where it stood, and for false detections); the map gives
         the place up (``SemanticMap.give_up``): its hypotheses and uncertain landmarks there are refuted
-        and re-sampled elsewhere."""
+        and re-sampled elsewhere, and a seen target of class ``unconfirmed`` not detected in ``looks``
+        arrivals at its goal is doubted by as many misses."""
         self.policy.mark_looked(xy, viewpoint)
-        self.map.give_up(xy, LOOKED_RADIUS_M)
+        self.map.give_up(xy, LOOKED_RADIUS_M, unconfirmed, looks)
 
     def top_world(self) -> WorldHypothesis | None:
         return max(self.hypotheses, key=lambda h: h.weight) if self.hypotheses else None

@@ -224,10 +224,11 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
     if arrived:
         unconfirmed += 1
         if unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
-            pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2])
+            t = pipe.best.target
+            pipe.mark_looked(t.position[:2], robot.translation[:2],
+                             unconfirmed=None if t.is_predicted else t.class_name, looks=unconfirmed)
             ex.verification = None  # a place given up is not being verified any more
             unconfirmed = 0
-            t = pipe.best.target
             warnings.append(f"{t.class_name} at ({t.position[0]:.1f}, {t.position[1]:.1f}) not confirmed from its goal")
         yaw = robot.yaw + _turned_by(motion)
         turn = ex.controller.turn(yaw, yaw + LOOK_RAD[unconfirmed % 3])
