@@ -102,27 +102,21 @@ def test_giving_up_on_a_place_refutes_what_is_uncertain_there_and_resamples_else
     assert m.give_up((2.0, 0.0), radius=0.6) == 0  # nothing left to refute there
 
 
-def test_a_believed_target_not_confirmed_from_its_goal_is_doubted_then_refuted():
-    """A landmark the camera cannot see from the goals the robot reaches (low, inside a box) gets no
-    miss evidence from the frames; the executive's unconfirmed arrivals are the only evidence left."""
+def test_a_taken_object_and_what_the_detectors_made_of_it_leave_the_map_but_its_box_stays():
     m = SemanticMap(MapConfig(particles=2, bounds=(-5, -5, 5, 5)), np.random.default_rng(0))
-    m.annotate([Annotation("exists", "ball")])
-    box = make_obs("box", (2.3, 0.0, 0.2), score=0.9, extent=(0.5, 0.4, 0.4))
-    m.observe(make_frame(0, 0, 0, 0), [box, make_obs("ball", (2.0, 0.0, 0.1), score=0.9)], {"ball", "box"})
-    (b,) = _balls(m)
-    assert b.existence > 0.8
-    m.give_up((2.0, 0.0), radius=0.6)  # a place given up without naming a target: believed landmarks stay
-    assert _balls(m)
-    m.give_up((2.0, 0.0), radius=0.6, unconfirmed="ball", looks=3)
-    assert _balls(m) == []  # no longer believed: a ball is hypothesized elsewhere ...
-    lay = m.particles[0].layer
-    assert lay.kept().all()  # ... but the landmark is still one to look at
-    assert any(o.class_name == "box" and not o.is_predicted for o in m.best().objects)  # another class stays
-    assert m.give_up((2.0, 0.0), radius=0.6, unconfirmed="ball", looks=3) >= 1  # the second give-up refutes it
-    assert not lay.kept()[np.argmin(np.linalg.norm(lay.mean[:, :2] - (2.0, 0.0), axis=1))]
-    for t in range(1, 8):  # good views of a real ball there bring it back
-        m.observe(make_frame(0, 0, 0, t * 10**8), [make_obs("ball", (2.0, 0.0, 0.1), score=0.95)], {"ball", "box"})
-    assert _balls(m) and _balls(m)[0].existence > 0.5
+    box = make_obs("box", (2.0, 0.0, 0.2), score=0.9, extent=(0.5, 0.4, 0.4))
+    ball = make_obs("ball", (2.0, 0.0, 0.1), score=0.9)
+    # the crackers-box detector fires on the ball in its box: a second landmark on the same spot
+    false_cb = make_obs("crackers_box", (2.04, 0.03, 0.1), score=0.9)
+    far_ball = make_obs("ball", (-2.0, 1.0, 0.1), score=0.9)
+    for t in range(3):
+        m.observe(make_frame(0, 0, 0, t * 10**8), [box, ball, false_cb, far_ball], {"ball", "box", "crackers_box"})
+    seen = lambda: sorted((o.class_name, round(o.position[0])) for o in m.best().objects if not o.is_predicted)
+    assert seen() == [("ball", -2), ("ball", 2), ("box", 2), ("crackers_box", 2)]
+    assert m.take((2.01, 0.01), "ball") == 2 * len({id(p.layer) for p in m.particles})
+    assert seen() == [("ball", -2), ("box", 2)]  # the other ball and the box it was in stay
+    for w in m.hypotheses():
+        assert not any(o.class_name in ("ball", "crackers_box") and abs(o.position[0] - 2.0) < 0.3 for o in w.objects)
 
 
 def test_giving_up_on_a_container_makes_other_containers_likelier_for_its_hypotheses():

@@ -88,6 +88,7 @@ class FakeMap:
         self.annotations = []
         self.reanalyzed = []
         self.given_up = []
+        self.taken: list[tuple] = []  # (xy, class) of each take
         self.structure_notes = 0
         self.detection: list[dict] = []  # every set_detection call
         self.pose = Transform()
@@ -110,6 +111,10 @@ class FakeMap:
     def give_up(self, xy, radius=0.6):
         self.given_up.append((tuple(xy), radius))
         return 0
+
+    def take(self, xy, class_name):
+        self.taken.append((tuple(float(v) for v in xy), class_name))
+        return 1
 
     def note_structure(self, walls, bounds, resolution):
         self.structure_notes += 1

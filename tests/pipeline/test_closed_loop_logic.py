@@ -22,7 +22,8 @@ def run(mode="ap", guesses=((3.0, 3.0), (5.5, 3.5)), max_cycles=200):
         return Pipeline(cfg, w.bounds, grounder=FakeGrounder(), bank=FakeBank(), lifter=TruthLifter(w), semantic_map=m, view=view)
 
     cfg = RunConfig(mode=mode, particles=1, max_cycles=max_cycles)
-    return world, sim, maps[0] if maps else None, run_closed_loop(world, cfg, pipeline_factory=factory, simulator=sim)
+    out = run_closed_loop(world, cfg, pipeline_factory=factory, simulator=sim)
+    return world, sim, maps[0] if maps else None, out
 
 
 def test_protocol_puts_the_ball_command_first():
@@ -31,12 +32,15 @@ def test_protocol_puts_the_ball_command_first():
 
 
 def test_both_tasks_end_at_their_true_targets_and_the_clock_adds_up():
-    world, sim, _, out = run()
+    world, sim, m, out = run()
     t1, t2 = out.metrics.tasks
     assert t1.success and t2.success, (t1, t2)
     assert t1.error_m < 0.05 and t2.error_m < 0.05
     assert t1.chosen_target == "obj_ball_1" and t2.chosen_target == "obj_crackers_1"
     assert sim.taken == ["ball_1", "crackers_1"]  # each grasp took its object out of the world
+    assert [c for _, c in m.taken] == ["ball", "crackers_box"]  # ... and out of the map, at its mapped place
+    ball = next(o for o in world.objects if o.id == "ball_1")
+    assert math.dist(m.taken[0][0], ball.position[:2]) < 0.05
     assert ARM_S["retrieve"] <= t1.arm_s < ARM_S["retrieve"] + 5.0
     # The robot looks at (3, 3), finds nothing, heads for (5.5, 3.5), sees the ball and goes to it.
     end = out.trajectory[-1]

@@ -29,9 +29,8 @@ class Pipe:
     def top_world(self):
         return self.world
 
-    def mark_looked(self, xy, viewpoint=None, unconfirmed=None, looks=0):
+    def mark_looked(self, xy, viewpoint=None):
         self.looked.append((tuple(xy), viewpoint))
-        self.doubted = (unconfirmed, looks)
 
 
 def frame_at(x: float, y: float, yaw: float) -> Frame:
@@ -83,7 +82,6 @@ def test_a_target_the_second_viewpoint_does_not_show_is_given_up():
         assert not ts.arm
         unconfirmed = ts.unconfirmed
     assert len(pipe.looked) == 1 and math.dist(pipe.looked[0][0], (4.0, 4.0)) < 1e-9  # the place is given up
-    assert pipe.doubted == ("ball", cl.CONFIRM_TRIES)  # and the seen ball doubted by that many misses
     assert ex.verification is None
     assert any("not confirmed" in w for w in ts.warnings)
 

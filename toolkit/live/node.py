@@ -396,7 +396,7 @@ class PipelineNode:
                                           in_node, self._first_latency, step_cpu,
                                           tuple((k, float(v)) for k, v in res.timings_s.items() if k != "cycle")))
         if dec.arm:
-            return self._arm(res, task)
+            return self._arm(pipe, res, task)
         if task.record.cycles >= self.config.max_cycles:
             self._finish(task, False, "no target reached in max_cycles")
             return "failed"
@@ -436,7 +436,7 @@ class PipelineNode:
         self.gate.set(0.0, 0.0)
         return True
 
-    def _arm(self, res, task: TaskState) -> str:
+    def _arm(self, pipe: Pipeline, res, task: TaskState) -> str:
         b = res.behavior
         if b.type == "navigate":
             self._finish(task, True, "arrived", chosen=b.target)
@@ -456,6 +456,8 @@ class PipelineNode:
             self.latest.bad("bad_arm_reply")
             return "moving"
         task.record.arm_s = float(ans.get("duration_s", 0.0))
+        if ans.get("success") and pipe.best is not None:  # in the gripper: the map lets go of it (and its look-alikes)
+            pipe.took(pipe.best.target)
         self._finish(task, bool(ans.get("success")), ans.get("reason", "grasped"), chosen=b.target, grasped=ans.get("object"))
         return "done" if ans.get("success") else "failed"
 

@@ -32,6 +32,7 @@ from .visibility import ExploredGrid, View
 
 _LOG2PI = math.log(2 * math.pi)
 GIVE_UP_SLOT_LOGMISS = math.log(0.2)  # a container given up on keeps a fifth of its weight per give-up
+TAKEN_RADIUS_M = 0.25  # landmarks this near a taken object were that object (particles' maps differ by centimetres)
 # by class index: a container (a slot inside it) or a support (a slot on it)
 _CONTAINER_CLASS = np.array([c in CONTAINERS for c in CLASS_NAMES])
 _SLOT_CLASS = np.array([c in CONTAINERS or c in SUPPORTS for c in CLASS_NAMES])
@@ -150,33 +151,22 @@ class SemanticMap:
                 self.annotations.append(a)
         self._ensure_annotations()
 
-    def give_up(self, xy, radius: float = 0.6, unconfirmed: str | None = None, looks: int = 0) -> int:
+    def give_up(self, xy, radius: float = 0.6) -> int:
         """The robot looked at ``xy`` (or could not get there) and found nothing it believes: refute the
         hypotheses within ``radius`` in every particle (and what hangs off them) and the uncertain
         landmarks there, and count the place as explored, so annotations are hypothesized elsewhere.
-
-        Believed landmarks stay, but those of class ``unconfirmed`` (a seen target the robot went to
-        and did not detect from its goal ``looks`` times) are doubted by ``looks`` visible misses: the
-        visibility model may hold the spot unseen from every goal the robot can reach (low, inside a
-        box), and then nothing else would ever weaken a false landmark there. A second give-up refutes
-        it; good views bring a real one back. Returns how many hypotheses and landmarks were refuted."""
+        Believed landmarks stay. Returns how many hypotheses and landmarks were refuted."""
         xy = np.asarray(xy, dtype=float)[:2]
         done = 0
         layers = {id(p.layer): p.layer for p in self.particles}
         floor = logit(self.config.exist_floor)
-        doubted = CLASS_NAMES.index(unconfirmed) if unconfirmed in BY_NAME and looks > 0 else None
         for lay in layers.values():
             if not lay.size:
                 continue
-            here = np.linalg.norm(lay.mean[:, :2] - xy, axis=1) <= radius
-            near = np.nonzero(here & lay.kept() & ~lay.existing())[0]
+            near = np.nonzero((np.linalg.norm(lay.mean[:, :2] - xy, axis=1) <= radius) & lay.kept() & ~lay.existing())[0]
             if len(near):
                 lay.add_existence(near, np.minimum(floor - 0.5 - lay.exist[near], 0.0))
                 done += len(near)
-            if doubted is not None:
-                believed = np.nonzero(here & lay.existing() & (lay.classes() == doubted))[0]
-                if len(believed):
-                    lay.add_existence(believed, np.full(len(believed), looks * self._full_view_miss(doubted)))
         slots = {}
         for p in self.particles:
             for q in [q for q in p.predicted if np.hypot(*(q.mean[:2] - xy)) <= radius]:
@@ -192,6 +182,27 @@ class SemanticMap:
                 lay.slot_logmiss[j, c] += GIVE_UP_SLOT_LOGMISS
         self.grid.mark_disc(xy, radius)
         self._ensure_annotations()
+        return done
+
+    def take(self, xy, class_name: str, radius: float = TAKEN_RADIUS_M) -> int:
+        """The arm took an object of ``class_name`` from ``xy``: in every particle the landmarks within
+        ``radius`` are refuted (as far as the clamp goes; views of something there later can still bring
+        one back), the taken class and every class that is not a container or support (what the
+        detectors saw on that spot was the taken object, whatever they called it: the crackers-box
+        detector fires on the red ball in its box), so the next task does not go back to an object
+        that is in the gripper. The container it was in stays. Returns how many landmarks were refuted."""
+        xy = np.asarray(xy, dtype=float)[:2]
+        taken = CLASS_NAMES.index(class_name) if class_name in BY_NAME else -1
+        done = 0
+        for lay in {id(p.layer): p.layer for p in self.particles}.values():
+            if not lay.size:
+                continue
+            cls = lay.classes()
+            rows = np.nonzero((np.linalg.norm(lay.mean[:, :2] - xy, axis=1) <= radius) & lay.kept()
+                              & ((cls == taken) | ~_SLOT_CLASS[cls]))[0]
+            if len(rows):
+                lay.add_existence(rows, -self.config.exist_clamp - lay.exist[rows])
+                done += len(rows)
         return done
 
     def note_structure(self, walls: np.ndarray, bounds: Sequence[float], resolution: float) -> None:
@@ -495,12 +506,6 @@ class SemanticMap:
     def _sector_cap(self, cls) -> np.ndarray:
         """The most miss evidence one bearing sector gives class(es) ``cls``: ``sector_looks`` confident looks."""
         return self.config.sector_looks * np.log1p(-self._p_detect[cls])
-
-    def _full_view_miss(self, cls: int) -> float:
-        """The existence evidence of one frame that sees a landmark of class ``cls`` fully and does not
-        detect it (``_seen_apply`` at visibility 1)."""
-        p = float(self._p_detect[cls])
-        return math.log1p(-p) - math.log1p(-self.config.false_detection_rate * p / self.config.p_detect)
 
     def _expected_log_miss(self, vis: np.ndarray, cls) -> np.ndarray:
         """log P(no detection) of objects of class(es) ``cls`` visible by ``vis``."""

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..config import RunConfig
 from ..errors import AptkError
-from ..messages import Behavior, Frame, Observation3D, StepResult, WorldHypothesis
+from ..messages import Behavior, Frame, Observation3D, StepResult, WorldHypothesis, WorldObject
 from ..planning.goals import ViewGeometry
 from ..planning.grid import OccupancyGrid
 from ..planning.scanmatch import ScanMatcher
@@ -313,17 +313,21 @@ class Pipeline:
             return top.robot_pose
         return frame.base_pose
 
-    def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None,
-                    unconfirmed: str | None = None, looks: int = 0) -> None:
+    def took(self, target: WorldObject) -> None:
+        """The arm took ``target`` (a successful grasp): the map refutes what it held on that spot
+        (``SemanticMap.take``), so a later task is not sent back to an object the robot carries, nor to
+        a false landmark the detectors made of it."""
+        self.map.take(target.position[:2], target.class_name)
+
+    def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None) -> None:
         """The executive looked at a target's place for a while without the map confirming (or refuting)
         it, or could not get to its goal: the policy discounts behaviors targeting that place from now on
         and avoids ``viewpoint`` for goals there (a safety net beside the map's own negative evidence, for
         places the camera cannot see into from where it stood, and for false detections); the map gives
         the place up (``SemanticMap.give_up``): its hypotheses and uncertain landmarks there are refuted
-        and re-sampled elsewhere, and a seen target of class ``unconfirmed`` not detected in ``looks``
-        arrivals at its goal is doubted by as many misses."""
+        and re-sampled elsewhere."""
         self.policy.mark_looked(xy, viewpoint)
-        self.map.give_up(xy, LOOKED_RADIUS_M, unconfirmed, looks)
+        self.map.give_up(xy, LOOKED_RADIUS_M)
 
     def top_world(self) -> WorldHypothesis | None:
         return max(self.hypotheses, key=lambda h: h.weight) if self.hypotheses else None

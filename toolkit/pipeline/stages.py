@@ -110,8 +110,9 @@ class WorldModel(Protocol):
 
     def reanalyze(self, detect_and_lift: DetectAndLift, classes: Iterable[str]) -> float: ...  # seconds spent
 
-    def give_up(self, xy: Sequence[float], radius: float = 0.6, unconfirmed: str | None = None,
-                looks: int = 0) -> int: ...
+    def give_up(self, xy: Sequence[float], radius: float = 0.6) -> int: ...
+
+    def take(self, xy: Sequence[float], class_name: str) -> int: ...  # the arm took it from there
 
     def note_structure(self, walls: np.ndarray, bounds: Sequence[float], resolution: float) -> None: ...
 

@@ -224,11 +224,10 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
     if arrived:
         unconfirmed += 1
         if unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
-            t = pipe.best.target
-            pipe.mark_looked(t.position[:2], robot.translation[:2],
-                             unconfirmed=None if t.is_predicted else t.class_name, looks=unconfirmed)
+            pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2])
             ex.verification = None  # a place given up is not being verified any more
             unconfirmed = 0
+            t = pipe.best.target
             warnings.append(f"{t.class_name} at ({t.position[0]:.1f}, {t.position[1]:.1f}) not confirmed from its goal")
         yaw = robot.yaw + _turned_by(motion)
         turn = ex.controller.turn(yaw, yaw + LOOK_RAD[unconfirmed % 3])
@@ -365,8 +364,9 @@ class _Episode:
             if arm > 0:
                 ok = ok and grasp_ok(truth, tp)
         rec.success = bool(ok)
-        if ok and arm > 0 and truth is not None:  # the arm has it: it is not where it was any more
+        if ok and arm > 0 and truth is not None and obj is not None:  # the arm has it: it is not where it was any more
             self.sim.take(truth.id)
+            self.pipe.took(obj)
         rec.time_s = self.now_s() - rec.start_s
         err = rec.error_m if rec.error_m is not None else float("nan")
         self.log(f"task {k + 1} {'done' if ok else 'FAILED'}: {b.type} {b.target_class} in {rec.time_s:.1f} s "
