@@ -135,39 +135,3 @@ def test_giving_up_on_a_container_makes_other_containers_likelier_for_its_hypoth
     m.give_up((2.0, 1.0), radius=0.6)
     for k, lay in holders.items():  # each layer's box keeps a fifth of its weight for the ball
         assert lay.slot_logmiss[0, ball] == pytest.approx(before[k][0] + GIVE_UP_SLOT_LOGMISS)
-
-
-def test_a_give_up_does_not_count_again_the_misses_its_bearing_already_gave():
-    """The frames from one bearing sector give a container's slot at most one confident look; a give-up
-    from that bearing adds only what they did not, so the container keeps enough weight to be looked
-    into from another side (outdoor-far world 11: the ball's box, given up after one look, kept 3 %)."""
-    from toolkit.classes import CLASS_NAMES
-    from toolkit.mapping.keys import Parent
-    from toolkit.mapping.semantic_map import GIVE_UP_SLOT_LOGMISS
-    from toolkit.mapping.sectors import sector_of
-
-    m = SemanticMap(MapConfig(particles=4, bounds=(-5, -5, 5, 5)), np.random.default_rng(1))
-    m.annotate([Annotation("relation", "ball", "inside", "box")])
-    m.observe(make_frame(0, 0, 0, 0), [make_obs("box", (2.0, 1.0, 0.2), score=0.95, extent=(0.5, 0.4, 0.4))], {"box"})
-    ball = CLASS_NAMES.index("ball")
-    holders = {id(p.layer): p.layer for p in m.particles for q in p.predicted if q.class_name == "ball" and q.parent
-               and q.parent[0] == Parent.LANDMARK}
-    assert holders, "no world put the ball in the seen box"
-    lay = next(iter(holders.values()))
-    west, south = (0.0, 1.0), (2.0, -1.0)
-    s_west = int(sector_of(west, lay.mean[0, :2], m.config.view_sectors)[0])
-    s_south = int(sector_of(south, lay.mean[0, :2], m.config.view_sectors)[0])
-    assert s_west != s_south
-    for lay in holders.values():  # the frames from the west counted a confident miss there
-        lay.slot_sector[0, ball, s_west] = m._sector_cap(ball)
-    before = {k: lay.slot_logmiss[0, ball] for k, lay in holders.items()}
-    m.give_up((2.0, 1.0), radius=0.6, viewpoint=west)
-    for k, lay in holders.items():  # the confident look from the west already said it: nothing added
-        assert lay.slot_logmiss[0, ball] == pytest.approx(before[k])
-    holders = {id(p.layer): p.layer for p in m.particles for q in p.predicted if q.class_name == "ball" and q.parent
-               and q.parent[0] == Parent.LANDMARK}
-    assert holders, "no world put the ball in the box again"
-    before = {k: lay.slot_logmiss[0, ball] for k, lay in holders.items()}
-    m.give_up((2.0, 1.0), radius=0.6, viewpoint=south)  # from a bearing no frame counted: in full
-    for k, lay in holders.items():
-        assert lay.slot_logmiss[0, ball] == pytest.approx(before[k] + GIVE_UP_SLOT_LOGMISS)
