@@ -108,7 +108,7 @@ class FakeMap:
             self.reanalyzed.append(tuple(o.class_name for o in detect_and_lift(f)))
         return 0.25
 
-    def give_up(self, xy, radius=0.6, viewpoint=None):
+    def give_up(self, xy, radius=0.6):
         self.given_up.append((tuple(xy), radius))
         return 0
 

@@ -151,14 +151,11 @@ class SemanticMap:
                 self.annotations.append(a)
         self._ensure_annotations()
 
-    def give_up(self, xy, radius: float = 0.6, viewpoint=None) -> int:
+    def give_up(self, xy, radius: float = 0.6) -> int:
         """The robot looked at ``xy`` (or could not get there) and found nothing it believes: refute the
         hypotheses within ``radius`` in every particle (and what hangs off them) and the uncertain
         landmarks there, and count the place as explored, so annotations are hypothesized elsewhere.
-        Believed landmarks stay. A container whose slot held a given-up hypothesis loses weight for its
-        class: ``GIVE_UP_SLOT_LOGMISS``, less what the frames from ``viewpoint``'s bearing sector already
-        counted (a look the camera saw into is not counted twice; without a viewpoint, in full).
-        Returns how many hypotheses and landmarks were refuted."""
+        Believed landmarks stay. Returns how many hypotheses and landmarks were refuted."""
         xy = np.asarray(xy, dtype=float)[:2]
         done = 0
         layers = {id(p.layer): p.layer for p in self.particles}
@@ -178,16 +175,11 @@ class SemanticMap:
                         slots[(id(p.layer), int(q.parent[1]), q.cls)] = p.layer
                     p.remove(q.id)
                     done += 1
-        sectors = self.config.view_sectors
         for (_, j, c), lay in slots.items():
             # the container keeps a share of its chance of holding the class (the camera may not have
             # seen into it): re-sampling prefers other containers and unexplored space
             if j < lay.size:
-                add = GIVE_UP_SLOT_LOGMISS
-                if viewpoint is not None and sectors:
-                    sec = int(sector_of(np.asarray(viewpoint, dtype=float)[:2], lay.mean[j, :2], sectors)[0])
-                    add = min(0.0, GIVE_UP_SLOT_LOGMISS - float(lay.slot_sector[j, c, sec]))
-                lay.slot_logmiss[j, c] += add
+                lay.slot_logmiss[j, c] += GIVE_UP_SLOT_LOGMISS
         self.grid.mark_disc(xy, radius)
         self._ensure_annotations()
         return done

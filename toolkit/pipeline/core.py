@@ -327,7 +327,7 @@ class Pipeline:
         the place up (``SemanticMap.give_up``): its hypotheses and uncertain landmarks there are refuted
         and re-sampled elsewhere."""
         self.policy.mark_looked(xy, viewpoint)
-        self.map.give_up(xy, LOOKED_RADIUS_M, viewpoint)
+        self.map.give_up(xy, LOOKED_RADIUS_M)
 
     def top_world(self) -> WorldHypothesis | None:
         return max(self.hypotheses, key=lambda h: h.weight) if self.hypotheses else None

@@ -110,7 +110,7 @@ class WorldModel(Protocol):
 
     def reanalyze(self, detect_and_lift: DetectAndLift, classes: Iterable[str]) -> float: ...  # seconds spent
 
-    def give_up(self, xy: Sequence[float], radius: float = 0.6, viewpoint: Sequence[float] | None = None) -> int: ...
+    def give_up(self, xy: Sequence[float], radius: float = 0.6) -> int: ...
 
     def take(self, xy: Sequence[float], class_name: str) -> int: ...  # the arm took it from there
 
