@@ -111,7 +111,9 @@ def test_a_taken_object_and_what_the_detectors_made_of_it_leave_the_map_but_its_
     far_ball = make_obs("ball", (-2.0, 1.0, 0.1), score=0.9)
     for t in range(3):
         m.observe(make_frame(0, 0, 0, t * 10**8), [box, ball, false_cb, far_ball], {"ball", "box", "crackers_box"})
-    seen = lambda: sorted((o.class_name, round(o.position[0])) for o in m.best().objects if not o.is_predicted)
+    def seen():
+        return sorted((o.class_name, round(o.position[0])) for o in m.best().objects if not o.is_predicted)
+
     assert seen() == [("ball", -2), ("ball", 2), ("box", 2), ("crackers_box", 2)]
     assert m.take((2.01, 0.01), "ball") == 2 * len({id(p.layer) for p in m.particles})
     assert seen() == [("ball", -2), ("box", 2)]  # the other ball and the box it was in stay
