@@ -304,8 +304,11 @@ class PipelineNode:
                     held = False
                     after_ns = max(after_ns, self.latest.now_ns() or after_ns)
                 if self.task is None:  # instruct first (language, re-analysis), then a frame newer than that
-                    self._start_task(pipe, pending.popleft(), self.latest.now_ns() or after_ns)
-                    after_ns = max(after_ns, self.latest.now_ns() or after_ns)
+                    stamp = self.latest.now_ns() or after_ns
+                    self._start_task(pipe, pending.popleft(), stamp)
+                    # the robot clock is re-anchored as /clock arrives and may step back a little: a frame
+                    # stepped on must still be newer than the instruction's stamp (a replay applies it there)
+                    after_ns = max(after_ns, stamp, self.latest.now_ns() or after_ns)
                     continue
                 task = self.task
                 frame = self.latest.take(after_ns)
