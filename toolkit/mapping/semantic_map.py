@@ -151,6 +151,10 @@ class SemanticMap:
                 self.annotations.append(a)
         self._ensure_annotations()
 
+    def _distinct_layers(self) -> list[MetricLayer]:
+        """Each metric layer once (copies made by resampling share theirs until they diverge)."""
+        return list({id(p.layer): p.layer for p in self.particles}.values())
+
     def give_up(self, xy, radius: float = 0.6) -> int:
         """The robot looked at ``xy`` (or could not get there) and found nothing it believes: refute the
         hypotheses within ``radius`` in every particle (and what hangs off them) and the uncertain
@@ -158,9 +162,8 @@ class SemanticMap:
         Believed landmarks stay. Returns how many hypotheses and landmarks were refuted."""
         xy = np.asarray(xy, dtype=float)[:2]
         done = 0
-        layers = {id(p.layer): p.layer for p in self.particles}
         floor = logit(self.config.exist_floor)
-        for lay in layers.values():
+        for lay in self._distinct_layers():
             if not lay.size:
                 continue
             near = np.nonzero((np.linalg.norm(lay.mean[:, :2] - xy, axis=1) <= radius) & lay.kept() & ~lay.existing())[0]
@@ -194,7 +197,7 @@ class SemanticMap:
         xy = np.asarray(xy, dtype=float)[:2]
         taken = CLASS_NAMES.index(class_name) if class_name in BY_NAME else -1
         done = 0
-        for lay in {id(p.layer): p.layer for p in self.particles}.values():
+        for lay in self._distinct_layers():
             if not lay.size:
                 continue
             cls = lay.classes()
