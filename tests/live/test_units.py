@@ -376,3 +376,21 @@ def test_the_allocators_free_pages_are_given_back():
     assert memory.release_free() >= 0.0
     assert rss_mb() < before - 30, (before, rss_mb())  # ... and given back to the system
     assert keep
+
+
+def test_a_damaged_robot_state_file_is_refused_by_name_and_kept(tmp_path):
+    from toolkit.live.robot import RobotNode, StateError
+
+    good = {"world": "indoor-controlled", "true": [1.0, 2.0, 0.5], "odom": [1.0, 2.0, 0.5], "clock_ns": 5,
+            "wall_time": 0.0, "rate": 1.0, "taken": ["ball_1"]}
+    p = tmp_path / "state.json"
+    p.write_text(json.dumps(good))
+    assert RobotNode._read_state(p) == good
+    for text, why in (('{"world": "indoor-controlled", "true": [1', "Expecting"), ("[1, 2]", "not a JSON object"),
+                      (json.dumps({**good, "true": "x"}), "'true' must be"),
+                      (json.dumps({k: v for k, v in good.items() if k != "clock_ns"}), "missing 'clock_ns'")):
+        p.write_text(text)
+        with pytest.raises(StateError, match=why) as e:
+            RobotNode._read_state(p)
+        assert str(p) in str(e.value) and e.value.exit_code == 2
+        assert p.read_text() == text  # refused, not overwritten

@@ -33,6 +33,7 @@ from typing import Sequence
 import numpy as np
 
 from ..atomic import write_json_atomic
+from ..errors import AptkError
 from ..replay.closed_loop import APPROACH_SPEED_MPS, ARM_S, GRASP_DISTANCE_M, MAX_APPROACH_M
 from ..sim import camera as cam
 from ..sim.record import DEFAULT_START_NS, TOPIC_DEPTH, TOPIC_INFO, TOPIC_ODOM, TOPIC_RGB, TOPIC_SCAN, TOPIC_TF, \
@@ -43,6 +44,10 @@ from ..sim.world import WorldSpec
 from .codec import Codec, Undecodable
 from .topics import BOOL, CLOCK, SERVICE_ARM, TOPIC_CLOCK, TOPIC_CMD_VEL, TOPIC_ESTOP, TWIST
 from .transport import Request, Transport
+
+
+class StateError(AptkError):
+    """A --state file the robot cannot resume from."""
 
 
 @dataclass
@@ -78,7 +83,7 @@ class RobotNode:
         self._arm_until_ns: int | None = None
         self._arm_reply: tuple[Request, dict] | None = None
         if self.state_path is not None and self.state_path.is_file():
-            self._resume(json.loads(self.state_path.read_text(encoding="utf-8")))
+            self._resume(self._read_state(self.state_path))
         self.t.subscribe(TOPIC_CMD_VEL, self._on_cmd)
         self.t.subscribe(TOPIC_ESTOP, self._on_estop)
         self._arm_poll = self.t.serve(SERVICE_ARM)
@@ -253,6 +258,26 @@ class RobotNode:
                                             "odom": [op.translation[0], op.translation[1], op.yaw],
                                             "clock_ns": s.clock_ns, "wall_time": time.time(), "rate": self.rate,
                                             "taken": list(s.taken)})
+
+    @staticmethod
+    def _read_state(path: Path) -> dict:
+        """The state file a previous run wrote, checked: a damaged one is refused, naming what is wrong,
+        rather than resumed from (or overwritten: the user may want it back)."""
+        try:
+            d = json.loads(path.read_text(encoding="utf-8"))
+            if not isinstance(d, dict):
+                raise ValueError("not a JSON object")
+            if d.get("world") is not None:
+                for key in ("true", "odom"):
+                    v = d[key]
+                    if not (isinstance(v, list) and len(v) == 3 and all(math.isfinite(float(x)) for x in v)):
+                        raise ValueError(f"'{key}' must be [x, y, yaw]")
+                int(d["clock_ns"]), float(d["wall_time"]), float(d.get("rate", 1.0))
+        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as e:
+            what = f"missing {e}" if isinstance(e, KeyError) else str(e)
+            raise StateError(f"{path}: not a robot state file this robot can resume from ({what}); "
+                             "move it away or give another --state") from None
+        return d
 
     def _resume(self, d: dict) -> None:
         if d.get("world") != self.world.name:
