@@ -109,7 +109,6 @@ class Verification:
     viewpoint: tuple[float, float]
     goal: tuple[float, float, float] | None
     hits: int = 0  # frames at the second viewpoint that confirmed the target
-    others: tuple[tuple[float, float, float], ...] = ()  # the other reachable viewpoints, next first
 
 
 @dataclass
@@ -333,7 +332,7 @@ class Executive:
         tx, ty = float(target.position[0]), float(target.position[1])
         r, a0 = math.hypot(x - tx, y - ty), math.atan2(y - ty, x - tx)
         obstacles = [o for o in objects if o.id != target.id and not o.is_predicted]
-        goals = []
+        goal = None
         walls = self.grid.walls()
         near = 0.5 * math.hypot(target.size[0], target.size[1]) + SIGHT_MARGIN_M
         for k in (1, -1, 2, -2):
@@ -343,19 +342,10 @@ class Executive:
                 continue
             path = self.plan((x, y), (gx, gy), obstacles)
             if path is not None and math.dist(path[-1], (gx, gy)) < 0.3:
-                goals.append((gx, gy, math.atan2(ty - gy, tx - gx)))
-        self.verification = Verification((tx, ty), target.class_name, (x, y), goals[0] if goals else None,
-                                         others=tuple(goals[1:]))
+                goal = (gx, gy, math.atan2(ty - gy, tx - gx))
+                break
+        self.verification = Verification((tx, ty), target.class_name, (x, y), goal)
         return self.verification
-
-    def next_viewpoint(self) -> bool:
-        """The second viewpoint did not show the target: go to the next reachable one (a ball low in a box
-        is hidden by its walls from some sides). False when none is left."""
-        v = self.verification
-        if v is None or v.goal is None or not v.others:
-            return False
-        self.verification = replace(v, goal=v.others[0], others=v.others[1:], hits=0)
-        return True
 
     def _verifying(self, behavior: Behavior | None, objects: list[WorldObject]) -> Behavior | None:
         """The behavior with the verification viewpoint as its goal while it targets the object being

@@ -8,7 +8,7 @@ profile's model of the robot's computer, ``RunConfig.compute``), then the motion
 An instruction's own processing (language, re-analysis of past frames) is charged the same way.
 
 A task ends when the executive is at the goal of a seen (not hypothesized) target that the frame
-confirms (``_confirmed``; the map must believe it real, ``_established``), from two viewpoints at least ``VERIFY_BASELINE_M`` apart: after the first
+confirms (``_confirmed``), from two viewpoints at least ``VERIFY_BASELINE_M`` apart: after the first
 confirmation the executive drives to a second stand-off on another side of the target
 (``Executive.verify_target``) and the arm goes only if the frame there confirms it too. A detector
 that fires on some other object from one side (a ball detector on a can) rarely does from the other;
@@ -171,13 +171,12 @@ def _established(best, worlds: Sequence[WorldHypothesis]) -> bool:
 
 
 def _confirmed(res: StepResult, frame: Frame, robot: Transform, best, worlds: Sequence[WorldHypothesis] = ()) -> bool:
-    """Does this frame show the chosen target (``_seen``), and does the map believe it real (``_established``)?"""
-    return best is not None and _established(best, worlds) and _seen(res, frame, robot, best.target)
-
-
-def _seen(res: StepResult, frame: Frame, robot: Transform, t: WorldObject) -> bool:
-    """Does this frame hold a detection of ``t`` (same class, lifted within ``CONFIRM_RADIUS_M`` of it)?
+    """Does this frame hold a detection of the chosen target (same class, lifted within
+    ``CONFIRM_RADIUS_M`` of it), and does the map believe the target real (``_established``)?
     Observations are in the step's frame pose (``StepResult.observed_from``); the target is in the map's."""
+    if best is None or not _established(best, worlds):
+        return False
+    t = best.target
     # the observations were lifted in the pose the step saw (scan-matched when that is on), not the source's
     corr = robot @ (res.observed_from or frame.base_pose).inverse()
     for o in res.observations:
@@ -241,23 +240,15 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
                         ("second viewpoint out of reach: the first view has to do",))
     if arrived:
         unconfirmed += 1
-        if unconfirmed >= CONFIRM_TRIES and ex.next_viewpoint():  # at a second viewpoint: another side first
-            unconfirmed = 0
-            t = ex.verification.target_xy if ex.verification else (0.0, 0.0)
-            warnings.append(f"not seen from the second viewpoint: another side of ({t[0]:.1f}, {t[1]:.1f})")
-        elif unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
+        if unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
             pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2])
             ex.verification = None  # a place given up is not being verified any more
             unconfirmed = 0
             t = pipe.best.target
             warnings.append(f"{t.class_name} at ({t.position[0]:.1f}, {t.position[1]:.1f}) not confirmed from its goal")
-        if pipe.best is not None and _seen(res, frame, robot, pipe.best.target):
-            # in view, the map not yet sure of it: keep facing it (a look-again turn would lose it)
-            motion = replace(motion, status=MotionStatus.CONFIRMING)
-        else:
-            yaw = robot.yaw + _turned_by(motion)
-            turn = ex.controller.turn(yaw, yaw + LOOK_RAD[unconfirmed % 3])
-            motion = replace(motion, status=MotionStatus.CONFIRMING, commands=ex.guard(robot, motion.commands + tuple(turn)))
+        yaw = robot.yaw + _turned_by(motion)
+        turn = ex.controller.turn(yaw, yaw + LOOK_RAD[unconfirmed % 3])
+        motion = replace(motion, status=MotionStatus.CONFIRMING, commands=ex.guard(robot, motion.commands + tuple(turn)))
     if res.behavior is not None and ((motion.status is MotionStatus.LOOKING and ex.looks >= MAX_LOOKS)
                                      or motion.status is MotionStatus.BLOCKED):
         cand = pipe.best
