@@ -125,27 +125,3 @@ def test_planning_keeps_clearance_where_there_is_room_and_squeezes_where_there_i
     m = ex2.act(pose(2.0, 4.95), Behavior("navigate", "x", "box", 1.0, (8.0, 4.95, 0.0)), ())
     assert m.status is MotionStatus.MOVING
     assert ex2.plan((2.0, 4.95), (8.0, 4.95), radius_m=exm.CLEARANCE_M) is None
-
-
-def test_a_reached_goal_stays_reached_while_the_robot_is_within_the_arrival_tolerance():
-    """Latched, as navigation stacks latch the goal tolerance: a robot that reached its stand-off and
-    slipped 0.2 m in the turn to face the target is still there (it does not drive back with the
-    camera turned away); one that never got that near, or moved 0.4 m off, drives."""
-    ball = WorldObject("o1", "ball", (4.0, 4.0, 0.08), size=(0.15, 0.15, 0.15))
-    b = Behavior("retrieve", "o1", "ball", 0.9, (2.5, 4.0, 0.0))
-    slipped = Transform.from_xy_yaw(2.5, 4.2, 0.0)
-
-    def executive() -> Executive:
-        return Executive(OccupancyGrid((0.0, 0.0, 8.0, 8.0), 0.1))
-
-    fresh = executive()
-    assert fresh.act(slipped, b, [ball]).status is MotionStatus.MOVING
-    ex = executive()
-    assert ex.act(Transform.from_xy_yaw(2.55, 4.0, 0.0), b, [ball]).status is MotionStatus.ARRIVED
-    assert ex.act(slipped, b, [ball]).status is MotionStatus.ARRIVED
-    assert ex.act(Transform.from_xy_yaw(2.5, 4.4, 0.0), b, [ball]).status is MotionStatus.MOVING
-    assert ex.act(slipped, b, [ball]).status is MotionStatus.MOVING  # left the goal: the latch is gone
-    other = Behavior("retrieve", "o1", "ball", 0.9, (5.5, 4.0, math.pi))
-    ex2 = executive()
-    assert ex2.act(Transform.from_xy_yaw(2.5, 4.0, 0.0), b, [ball]).status is MotionStatus.ARRIVED
-    assert ex2.act(Transform.from_xy_yaw(5.5, 4.2, math.pi), other, [ball]).status is MotionStatus.MOVING

@@ -18,13 +18,12 @@ BALL = WorldObject("o1", "ball", (4.0, 4.0, 0.08), size=(0.15, 0.15, 0.15), exis
 
 
 class Pipe:
-    """What ``task_step`` needs of the pipeline: the chosen candidate, the worlds, the top world, ``mark_looked``."""
+    """What ``task_step`` needs of the pipeline: the chosen candidate, the top world, ``mark_looked``."""
 
     def __init__(self, target: WorldObject) -> None:
         b = Behavior("retrieve", target.id, target.class_name, 0.9, (2.5, 4.0, 0.0))
         self.best = Candidate(b, 0.9, target, (0,), 0.9)
-        self.world = WorldHypothesis((target,), 1.0, particle=0)
-        self.hypotheses = (self.world,)
+        self.world = WorldHypothesis((target,), 1.0)
         self.looked: list[tuple] = []
 
     def top_world(self):
@@ -122,24 +121,3 @@ def test_confirmation_reads_the_observations_in_the_pose_they_were_lifted_in():
     # the old reading (observations taken to be in the drifted frame's pose) puts the ball 2 m off
     lifted_in_drifted = StepResult(0, "ap", ("ball",), (), obs, b, 1.0, {})
     assert not cl._confirmed(lifted_in_drifted, drifted, robot, pipe.best)
-
-
-def test_a_target_the_association_split_in_two_is_established_by_both_copies():
-    """The choice's representative can be a copy split off a few frames ago (1 detection) beside the
-    landmark that holds the object's history: together they are the object the map believes real."""
-    fresh = WorldObject("o9", "ball", (4.1, 3.9, 0.08), size=(0.15, 0.15, 0.15), existence=0.96, detections=1)
-    old = WorldObject("o2", "ball", (4.0, 4.0, 0.08), size=(0.15, 0.15, 0.15), existence=0.75, detections=6)
-    far = WorldObject("o3", "ball", (6.0, 4.0, 0.08), size=(0.15, 0.15, 0.15), existence=0.99, detections=9)
-    pipe = Pipe(fresh)
-    assert not cl._established(pipe.best, pipe.hypotheses)  # alone: one frame's landmark
-    pipe.world = WorldHypothesis((fresh, far), 1.0, particle=0)
-    pipe.hypotheses = (pipe.world,)
-    assert not cl._established(pipe.best, pipe.hypotheses)  # another ball 2 m away is another object
-    pipe.hypotheses = (WorldHypothesis((fresh, old), 1.0, particle=1),)
-    assert not cl._established(pipe.best, pipe.hypotheses)  # a particle that does not back the choice
-    pipe.world = WorldHypothesis((fresh, old), 1.0, particle=0)
-    pipe.hypotheses = (pipe.world,)
-    assert cl._established(pipe.best, pipe.hypotheses)
-    ex = Executive(OccupancyGrid((0.0, 0.0, 8.0, 8.0), 0.1))
-    motion, ts = step(pipe, ex, Transform.from_xy_yaw(2.5, 4.0, 0.0), seen=True)
-    assert motion.status is MotionStatus.ARRIVED and ts.motion.status is MotionStatus.CONFIRMING and ts.unconfirmed == 0

@@ -129,7 +129,6 @@ class Executive:
     _moving_cycles: int = 0
     _recent: list = field(default_factory=list)
     _no_path: int = 0
-    _settled: bool = False  # reached the current goal: at it while within arrive_tol_m (a latched goal)
     _first_turn: float = 0.0  # the signed angle of the last commands' leading turn in place (0: none)
     turn_blocks: list = field(default_factory=list)  # (x, y, sign): turns in place that stalled there
     bumps: list = field(default_factory=list)  # may be shared with the pipeline, so goals avoid them too
@@ -187,17 +186,9 @@ class Executive:
         if self._last_target is None or key[0] != self._last_target[0] or math.dist(key[1:], self._last_target[1:]) > 0.3:
             self._looks = 0
             self._target_stalls = 0
-            self._settled = False
             self._last_target = key
         d_goal = math.hypot(gx - x, gy - y)
-        # Latched, as navigation stacks latch the goal's position tolerance: a robot that reached its
-        # stand-off and slipped a few centimetres in the turn to face the target is still there. Else it
-        # drives back, the drive turns the camera away, and the frame taken on arriving again never shows
-        # the target the frame after the turn did.
-        self._settled = self._settled and d_goal <= self.arrive_tol_m
-        if (d_goal <= self.settle_tol_m or self._settled
-                or (self._target_stalls >= STALLS_TO_GIVE_UP and d_goal <= NEAR_ENOUGH_M)):
-            self._settled = True
+        if d_goal <= self.settle_tol_m or (self._target_stalls >= STALLS_TO_GIVE_UP and d_goal <= NEAR_ENOUGH_M):
             return self._at_goal(pose, behavior)  # there, or as near as the clutter lets it get
         if self._target_stalls >= STALLS_TO_GIVE_UP:
             self._target_stalls = 0
@@ -210,7 +201,6 @@ class Executive:
         if path is None:  # squeeze: the body's half width (bumps are real collisions: still avoided)
             path = self.plan((x, y), (gx, gy), obstacles, radius_m=HALF_WIDTH_M)
         if path is not None and d_goal <= self.arrive_tol_m and math.dist((x, y), path[-1]) <= self.settle_tol_m:
-            self._settled = True
             return self._at_goal(pose, behavior)  # the goal's own cell is blocked: the nearest free one it is
         if path is None:
             self._no_path += 1
@@ -320,7 +310,6 @@ class Executive:
     def reset_target(self) -> None:
         self._looks = 0
         self._target_stalls = 0
-        self._settled = False
         self._last_target = None
         self._no_path = 0
         self.verification = None

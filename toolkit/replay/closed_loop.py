@@ -30,10 +30,10 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Protocol, Sequence
+from typing import Any, Callable, Protocol
 
 from ..config import RunConfig
-from ..messages import Frame, StepResult, WorldHypothesis, WorldObject
+from ..messages import Frame, StepResult, WorldObject
 from ..planning.controller import Command, Controller
 from ..planning.executive import VERIFY_KEEP_M, Executive, Motion, MotionStatus
 from ..progress import progress_bar
@@ -150,33 +150,16 @@ def _turned_by(motion: Motion) -> float:
     return float(sum(c.w_radps * c.dt_s for c in motion.commands))
 
 
-def _established(best, worlds: Sequence[WorldHypothesis]) -> bool:
-    """Does the map believe the chosen target real: in one of the particles behind the choice, the
-    landmarks of its class within ``CONFIRM_RADIUS_M`` of it (one object the association split in two
-    counts once, with the detections of both) exist with at least ``CONFIRM_EXISTENCE`` and were
-    detected in at least ``CONFIRM_DETECTIONS`` frames together? The target alone is the choice's
-    representative, from one particle: it can be the split-off copy of a few frames."""
-    t = best.target
-    if t.existence >= CONFIRM_EXISTENCE and t.detections >= CONFIRM_DETECTIONS:
-        return True
-    for w in worlds:
-        if w.particle not in best.particles:
-            continue
-        near = [o for o in w.objects if o.class_name == t.class_name and not o.is_predicted
-                and math.dist(o.position[:2], t.position[:2]) <= CONFIRM_RADIUS_M]
-        if (near and max(o.existence for o in near) >= CONFIRM_EXISTENCE
-                and sum(o.detections for o in near) >= CONFIRM_DETECTIONS):
-            return True
-    return False
-
-
-def _confirmed(res: StepResult, frame: Frame, robot: Transform, best, worlds: Sequence[WorldHypothesis] = ()) -> bool:
+def _confirmed(res: StepResult, frame: Frame, robot: Transform, best) -> bool:
     """Does this frame hold a detection of the chosen target (same class, lifted within
-    ``CONFIRM_RADIUS_M`` of it), and does the map believe the target real (``_established``)?
-    Observations are in the step's frame pose (``StepResult.observed_from``); the target is in the map's."""
-    if best is None or not _established(best, worlds):
+    ``CONFIRM_RADIUS_M`` of it), and does the map believe the target real (existence at least
+    ``CONFIRM_EXISTENCE``, from at least ``CONFIRM_DETECTIONS`` frames)? Observations are in the
+    step's frame pose (``StepResult.observed_from``); the target is in the map's."""
+    if best is None:
         return False
     t = best.target
+    if t.existence < CONFIRM_EXISTENCE or t.detections < CONFIRM_DETECTIONS:
+        return False
     # the observations were lifted in the pose the step saw (scan-matched when that is on), not the source's
     corr = robot @ (res.observed_from or frame.base_pose).inverse()
     for o in res.observations:
@@ -206,7 +189,7 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
     or a blocked goal, is given up (its place discounted)."""
     arrived = motion.status is MotionStatus.ARRIVED and res.behavior is not None
     warnings: list[str] = []
-    if arrived and _confirmed(res, frame, robot, pipe.best, pipe.hypotheses):
+    if arrived and _confirmed(res, frame, robot, pipe.best):
         assert pipe.best is not None
         v, t = ex.verification, pipe.best.target
         same = (v is not None and v.class_name == t.class_name
