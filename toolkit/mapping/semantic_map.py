@@ -344,9 +344,7 @@ class SemanticMap:
                 if id(p.layer) in owned:
                     p.layer = p.layer.copy()
                 owned.add(id(p.layer))
-        layers: dict[int, MetricLayer] = {}
-        for p in self.particles:
-            layers.setdefault(id(p.layer), p.layer)
+        layers = {id(lay): lay for lay in self._distinct_layers()}
         pre = {lid: self._layer_likelihoods(lay, fo) for lid, lay in layers.items()}
 
         # 1. per particle: sample associations, multiply the weight by the normalizer
@@ -413,13 +411,10 @@ class SemanticMap:
     def _bound_poses(self) -> int:
         """One layer a frame (the one with the most pose nodes over the window) has its oldest poses
         marginalized, so the rebuilds of layers that grew in step are spread over frames."""
-        layers: dict[int, MetricLayer] = {}
-        for p in self.particles:
-            if p.layer.over_window():
-                layers.setdefault(id(p.layer), p.layer)
+        layers = [lay for lay in self._distinct_layers() if lay.over_window()]
         if not layers:
             return 0
-        return max(layers.values(), key=lambda lay: len(lay.node_ids)).bound_poses()
+        return max(layers, key=lambda lay: len(lay.node_ids)).bound_poses()
 
     def _layer_likelihoods(self, lay: MetricLayer, fo: FrameObservations) -> dict:
         """What all holders of one layer share: the particle-frame observations and landmark likelihoods."""
