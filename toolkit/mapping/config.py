@@ -58,9 +58,6 @@ class MapConfig:
     # keeps them): such a hypothesis is one draw of a place, and N copies of it put all belief on one spot.
     # Off by default: protocol v10 measured it (docs/results.md), a trade, not a gain
     redraw_unexplored: bool = False
-    # a particle that put the subject in a new container over unexplored space draws again between keeping
-    # it and the seen containers once it has seen more of them (docs/mapping.md, "Annotations")
-    reconsider_new_reference: bool = True
     grid_resolution: float = 0.25  # metres; the explored-space grid over bounds
     probe_height: float = 0.2  # metres above the floor where explored-space cells are probed
     # metric layer (GTSAM iSAM2, Pose2 robot poses)

@@ -93,65 +93,13 @@ def ensure(p: Particle, annotations, grid: ExploredGrid, cfg: MapConfig,
     made = 0
     ordered = [a for a in annotations if a.kind != AnnotationKind.EXISTS] + [a for a in annotations if a.kind == AnnotationKind.EXISTS]
     got: tuple[np.random.Generator, float] | None = None
-
-    def draws() -> tuple[np.random.Generator, float]:
-        nonlocal got
-        if got is None:
-            got = (rng() if callable(rng) else rng, robot_yaw() if callable(robot_yaw) else robot_yaw)
-        return got
-
     for ann in ordered:
-        if cfg.reconsider_new_reference and _reconsider(p, ann, grid, cfg, draws):
-            made += 1
         if not satisfied(p, ann):
-            _sample(p, ann, grid, cfg, *draws())
+            if got is None:
+                got = (rng() if callable(rng) else rng, robot_yaw() if callable(robot_yaw) else robot_yaw)
+            _sample(p, ann, grid, cfg, got[0], got[1])
             made += 1
     return made
-
-
-def _seen_references(p: Particle, ann: Annotation) -> np.ndarray:
-    """Indices of the particle's kept landmarks of the annotation's reference class."""
-    lay = p.layer
-    if not lay.size:
-        return np.zeros(0, dtype=int)
-    return np.nonzero((lay.classes() == CLASS_NAMES.index(ann.reference)) & lay.kept())[0]
-
-
-def _reconsider(p: Particle, ann: Annotation, grid: ExploredGrid, cfg: MapConfig,
-                draws: Callable[[], tuple[np.random.Generator, float]]) -> bool:
-    """A subject this particle put in a *new* container over unexplored space, drawn when it had seen
-    fewer containers of that class than now: draw again between keeping it (the same weight as "new" in
-    ``_sample``) and each seen container (its slot's chance of having hidden the subject). Without this
-    the choice made before the robot saw any box stands until resampling happens to copy another
-    particle, and a box the robot has just found, not yet looked into, holds the subject in few particles
-    or none while the belief stays on far-off random places. Only new -> seen moves: a subject in a seen
-    container stays there (redrawing those made the robot dither between boxes, docs/results.md v9).
-    Returns whether the subject moved."""
-    if ann.kind == AnnotationKind.EXISTS or ann.relation not in ("inside", "on"):
-        return False
-    key = str(ann)
-    subj = next((q for q in p.predicted if q.annotation == key and q.parent is not None and q.parent[0] == Parent.PREDICTED), None)
-    if subj is None:
-        return False
-    ref = p.find(subj.parent[1])
-    if ref is None or ref.parent is not None or ref.annotation != key:
-        return False  # not a container this annotation placed over unexplored space
-    seen = _seen_references(p, ann)
-    if len(seen) <= subj.refs_seen:
-        return False
-    subj.refs_seen = len(seen)
-    s = CLASS_NAMES.index(ann.subject)
-    lay = p.layer
-    weights = np.array([math.exp(lay.slot_logmiss[j, s]) for j in seen]
-                       + [cfg.new_reference_weight * max(grid.unexplored_fraction(), 1e-3)])
-    rng, robot_yaw = draws()
-    k = int(rng.choice(len(weights), p=weights / weights.sum()))
-    if k == len(seen):
-        return False  # kept where it was
-    p.remove(ref.id)  # the new container and the subject in it
-    j = int(seen[k])
-    _attach(p, ann, (Parent.LANDMARK, j), lay.mean[j], lay.sizes()[j], lay.cov[j], cfg, rng, robot_yaw)
-    return True
 
 
 def _free_position(p: Particle, grid: ExploredGrid, rng, cls: int, cfg: MapConfig) -> Predicted:
@@ -194,9 +142,7 @@ def _sample(p: Particle, ann: Annotation, grid: ExploredGrid, cfg: MapConfig, rn
         p.predicted.append(ref)
         parent = (Parent.PREDICTED, ref.id)
         pm, pe, pc = ref.mean, np.asarray(ref.size), ref.cov
-        seen_refs = len(_seen_references(p, ann))
     else:
-        seen_refs = 0
         parent = choice
         if choice[0] == Parent.LANDMARK:
             j = choice[1]
@@ -205,17 +151,6 @@ def _sample(p: Particle, ann: Annotation, grid: ExploredGrid, cfg: MapConfig, rn
             found = p.find(choice[1])
             assert found is not None  # candidates are this particle's own hypotheses
             pm, pe, pc = found.mean, np.asarray(found.size), found.cov
-    q = _attach(p, ann, parent, pm, pe, pc, cfg, rng, robot_yaw)
-    q.refs_seen = seen_refs
-
-
-def _attach(p: Particle, ann: Annotation, parent: tuple, pm, pe, pc, cfg: MapConfig, rng, robot_yaw: float) -> Predicted:
-    """Hypothesize the annotation's subject in its relation to ``parent`` (mean ``pm``, extent ``pe``,
-    covariance ``pc``)."""
-    s = CLASS_NAMES.index(ann.subject)
-    rel = ann.relation
-    lay = p.layer
-    slot_rel = rel in ("inside", "on")
     offset = np.zeros(3)
     if not slot_rel:
         ang = {"left_of": math.pi / 2, "right_of": -math.pi / 2, "in_front_of": math.pi, "behind": 0.0}.get(rel or "")
@@ -228,7 +163,6 @@ def _attach(p: Particle, ann: Annotation, parent: tuple, pm, pe, pc, cfg: MapCon
     if slot_rel and cfg.view_sectors and parent[0] == Parent.LANDMARK:
         q.sector_miss = lay.slot_sector[int(parent[1]), s].copy()  # bearings the slot was already missed from stay spent
     p.predicted.append(q)
-    return q
 
 
 def check_annotation(ann: Annotation) -> str | None:

@@ -28,7 +28,6 @@ class Predicted:
     annotation: str = ""
     spread: np.ndarray | None = None  # (2,) xy extent of the parent's slot it may be anywhere in
     sector_miss: np.ndarray | None = None  # in a seen container's slot: its misses per bearing (mapping/sectors.py)
-    refs_seen: int = 0  # in a new container: how many seen containers of its class the particle had when it drew it
 
     @property
     def class_name(self) -> str:
@@ -41,7 +40,7 @@ class Predicted:
     def copy(self) -> "Predicted":
         return Predicted(self.id, self.cls, self.mean.copy(), self.cov.copy(), self.parent, self.relation, self.offset.copy(),
                          self.logmiss, self.annotation, None if self.spread is None else self.spread.copy(),
-                         None if self.sector_miss is None else self.sector_miss.copy(), self.refs_seen)
+                         None if self.sector_miss is None else self.sector_miss.copy())
 
 
 class Particle:
