@@ -329,6 +329,13 @@ class Pipeline:
         self.policy.mark_looked(xy, viewpoint)
         self.map.give_up(xy, LOOKED_RADIUS_M)
 
+    def look_from_another_side(self, xy: tuple[float, float], viewpoint: tuple[float, float]) -> bool:
+        """The executive looked at a hypothesized target's place from ``viewpoint`` without the map
+        confirming it. The first time for a place the policy only avoids that viewpoint there (the walls
+        of a box hide its floor from some sides: the next goal for the place is another stand-off) and
+        True is returned; after that False, and the caller gives the place up (``mark_looked``)."""
+        return self.policy.another_side(xy, viewpoint)
+
     def top_world(self) -> WorldHypothesis | None:
         return max(self.hypotheses, key=lambda h: h.weight) if self.hypotheses else None
 

@@ -100,6 +100,17 @@ class GoalPolicy:
         if viewpoint is not None:
             self.viewpoints.append(((float(xy[0]), float(xy[1])), (float(viewpoint[0]), float(viewpoint[1]))))
 
+    def another_side(self, xy: tuple[float, float], viewpoint: tuple[float, float]) -> bool:
+        """The robot looked at ``xy`` from ``viewpoint`` and saw nothing there. When no viewpoint was tried
+        for that place before, goals there avoid this one from now on and True is returned (look from
+        another side before the place is discounted); else False (give the place up: ``mark_looked``)."""
+        if any(math.dist(place, xy) < LOOKED_RADIUS_M for place, _ in self.viewpoints):
+            return False
+        self.viewpoints.append(((float(xy[0]), float(xy[1])), (float(viewpoint[0]), float(viewpoint[1]))))
+        if self.commitment is not None:
+            self.commitment.release_near(xy, LOOKED_RADIUS_M)
+        return True
+
     def _tried(self, o: WorldObject) -> list[tuple[float, float]]:
         if not self.viewpoints:
             return []
@@ -129,3 +140,6 @@ class NullPolicy:
 
     def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None) -> None:
         return None
+
+    def another_side(self, xy: tuple[float, float], viewpoint: tuple[float, float]) -> bool:
+        return False

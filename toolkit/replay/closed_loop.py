@@ -32,6 +32,7 @@ import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Protocol
 
+from ..classes import CONTAINERS
 from ..config import RunConfig
 from ..messages import Frame, StepResult, WorldObject
 from ..planning.controller import Command, Controller
@@ -57,6 +58,7 @@ VERIFY_BASELINE_M = 0.6  # the two confirming viewpoints at least this far apart
 VERIFY_HITS = 1  # frames at the second viewpoint that must confirm it (of CONFIRM_TRIES arrivals)
 LOOK_RAD = (0.0, 0.3, -0.3)
 MAX_LOOKS = 6  # cycles spent looking at one hypothesized target before its place is discounted
+CONTAINER_MARGIN_M = 0.1  # a hypothesis this far past a seen container's half extent is still in it
 
 
 class SimSource(Protocol):
@@ -171,6 +173,15 @@ def _confirmed(res: StepResult, frame: Frame, robot: Transform, best) -> bool:
     return False
 
 
+def in_seen_container(target: WorldObject, objects) -> bool:
+    """Is ``target`` within the footprint of a seen container among ``objects`` (a ball hypothesized in a
+    box the robot has seen)?"""
+    x, y = float(target.position[0]), float(target.position[1])
+    return any(not o.is_predicted and o.class_name in CONTAINERS
+               and math.hypot(o.position[0] - x, o.position[1] - y) <= max(o.size[0], o.size[1]) / 2 + CONTAINER_MARGIN_M
+               for o in objects)
+
+
 @dataclass(frozen=True)
 class TaskStep:
     """What the task rules make of one step's motion (``task_step``)."""
@@ -237,11 +248,17 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
         cand = pipe.best
         if cand is not None:
             goal = res.behavior.goal
-            vp = robot.translation[:2] if motion.status is MotionStatus.LOOKING or goal is None else goal[:2]
-            pipe.mark_looked(cand.target.position[:2], vp)
+            looking = motion.status is MotionStatus.LOOKING
+            vp = robot.translation[:2] if looking or goal is None else goal[:2]
             t = cand.target
-            warnings.append(f"looked at {t.class_name}? at ({t.position[0]:.1f}, {t.position[1]:.1f}) for {ex.looks} "
-                            "cycles: not there")
+            top = pipe.top_world()
+            where = f"{t.class_name}? at ({t.position[0]:.1f}, {t.position[1]:.1f}) for {ex.looks} cycles"
+            if (looking and t.is_predicted and in_seen_container(t, top.objects if top else ())
+                    and pipe.look_from_another_side(t.position[:2], (float(vp[0]), float(vp[1])))):
+                warnings.append(f"looked at {where}: not seen from ({vp[0]:.1f}, {vp[1]:.1f}), looking from another side")
+            else:
+                pipe.mark_looked(t.position[:2], vp)
+                warnings.append(f"looked at {where}: not there")
         ex.reset_target()
     return TaskStep(motion, unconfirmed, False, tuple(warnings))
 
