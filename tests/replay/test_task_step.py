@@ -2,12 +2,14 @@
 viewpoints confirm it; one that a second viewpoint contradicts is given up."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from toolkit.messages import Behavior, CameraIntrinsics, Frame, Observation3D, StepResult, WorldHypothesis, WorldObject
-from toolkit.planning.executive import Executive, MotionStatus
+from toolkit.planning.executive import VERIFY_MAX_RADIUS_M, Executive, MotionStatus
 from toolkit.planning.grid import OccupancyGrid
+from toolkit.pipeline.policies import GoalPolicy
 from toolkit.planning.policy import Candidate
 from toolkit.replay import closed_loop as cl
 from toolkit.replay.closed_loop import task_step
@@ -121,3 +123,80 @@ def test_confirmation_reads_the_observations_in_the_pose_they_were_lifted_in():
     # the old reading (observations taken to be in the drifted frame's pose) puts the ball 2 m off
     lifted_in_drifted = StepResult(0, "ap", ("ball",), (), obs, b, 1.0, {})
     assert not cl._confirmed(lifted_in_drifted, drifted, robot, pipe.best)
+
+
+class PolicyPipe(Pipe):
+    """``Pipe`` with the real policy's bookkeeping of tried viewpoints behind ``look_from_another_side``."""
+
+    def __init__(self, target: WorldObject, others: tuple[WorldObject, ...] = ()) -> None:
+        super().__init__(target)
+        b = replace(self.best.behavior, target_is_predicted=True)
+        self.best = replace(self.best, behavior=b)
+        self.world = WorldHypothesis((target, *others), 1.0)
+        self.policy = GoalPolicy(OccupancyGrid((0.0, 0.0, 8.0, 8.0), 0.1))
+
+    def mark_looked(self, xy, viewpoint=None):
+        super().mark_looked(xy, viewpoint)
+        self.policy.mark_looked(xy, viewpoint)
+
+    def look_from_another_side(self, xy, viewpoint):
+        return self.policy.another_side(xy, viewpoint)
+
+
+def look_until_given_up(pipe, ex, robot: Transform):
+    """Steps at ``robot``, the goal for the hypothesized target, nothing seen, until the look ends."""
+    b = replace(pipe.best.behavior, goal=(robot.translation[0], robot.translation[1], robot.yaw))
+    pipe.best = replace(pipe.best, behavior=b)
+    res = StepResult(0, "ap", ("ball",), (), (), b, 1.0, {})
+    for _ in range(cl.MAX_LOOKS + 1):
+        ex._last = None  # it turns in place: no stall
+        motion = ex.act(robot, b, pipe.world.objects)
+        assert motion.status is MotionStatus.LOOKING
+        ts = task_step(pipe, ex, res, frame_at(robot.translation[0], robot.translation[1], robot.yaw), robot, motion, 0)
+        if ts.warnings:
+            return ts
+    raise AssertionError("the look never ended")
+
+
+HYP_BALL = WorldObject("hyp2", "ball", (4.0, 4.0, 0.08), size=(0.12, 0.12, 0.12), is_predicted=True, existence=0.5)
+SEEN_BOX = WorldObject("o3", "box", (4.05, 3.95, 0.17), size=(0.6, 0.5, 0.34), existence=0.9, detections=6)
+
+
+def test_a_hypothesis_in_a_seen_box_is_looked_at_from_another_side_before_its_place_is_given_up():
+    """The walls of a box hide its floor from some stand-offs: the first fruitless look only makes the
+    policy avoid that viewpoint for the place; the second gives the place up."""
+    ex = Executive(OccupancyGrid((0.0, 0.0, 8.0, 8.0), 0.1))
+    pipe = PolicyPipe(HYP_BALL, (SEEN_BOX,))
+    first = Transform.from_xy_yaw(2.5, 4.0, 0.0)
+    ts = look_until_given_up(pipe, ex, first)
+    assert pipe.looked == [] and any("another side" in w for w in ts.warnings)
+    assert pipe.policy._tried(HYP_BALL) == [(2.5, 4.0)]  # goals for the place now avoid the first stand-off
+    ts = look_until_given_up(pipe, ex, Transform.from_xy_yaw(4.0, 2.5, math.pi / 2))
+    assert len(pipe.looked) == 1 and math.dist(pipe.looked[0][0], (4.0, 4.0)) < 1e-9
+    assert any("not there" in w for w in ts.warnings)
+
+
+def test_a_hypothesis_in_open_space_is_given_up_after_one_look():
+    ex = Executive(OccupancyGrid((0.0, 0.0, 8.0, 8.0), 0.1))
+    far_box = replace(SEEN_BOX, position=(6.5, 6.5, 0.17))  # a seen box, but not where the hypothesis is
+    pipe = PolicyPipe(HYP_BALL, (far_box,))
+    ts = look_until_given_up(pipe, ex, Transform.from_xy_yaw(2.5, 4.0, 0.0))
+    assert len(pipe.looked) == 1 and any("not there" in w for w in ts.warnings)
+
+
+def test_in_seen_container_needs_a_seen_container_around_the_target():
+    assert cl.in_seen_container(HYP_BALL, (SEEN_BOX,))
+    assert not cl.in_seen_container(HYP_BALL, (replace(SEEN_BOX, is_predicted=True),))  # a hypothesized box
+    assert not cl.in_seen_container(HYP_BALL, (replace(SEEN_BOX, class_name="chair"),))  # not a container
+    assert not cl.in_seen_container(HYP_BALL, (replace(SEEN_BOX, position=(4.5, 4.0, 0.17)),))  # 0.5 m off: beside it
+
+
+def test_the_second_viewpoint_is_no_farther_than_the_arm_can_go_from():
+    """The arm goes from the second viewpoint: a first confirmation from 2.4 m does not put it 2.4 m
+    away too (with a little drift the grasp, limited to 2.5 m, would fall short)."""
+    ex = Executive(OccupancyGrid((0.0, 0.0, 8.0, 8.0), 0.1))
+    v = ex.verify_target(Transform.from_xy_yaw(1.6, 4.0, 0.0), BALL)
+    assert v.goal is not None
+    assert abs(math.dist(v.goal[:2], BALL.position[:2]) - VERIFY_MAX_RADIUS_M) < 1e-6
+    near = ex.verify_target(Transform.from_xy_yaw(2.6, 4.0, 0.0), BALL)  # nearer than that: the same distance
+    assert near.goal is not None and abs(math.dist(near.goal[:2], BALL.position[:2]) - 1.4) < 1e-6

@@ -66,6 +66,10 @@ CLEARANCE_M = 0.55  # preferred distance of a path's centre line from obstacles
 NO_PATH_TO_FORGET = 2
 NO_PATH_TO_GIVE_UP = 4
 VERIFY_ANGLE_RAD = math.radians(40)
+# the arm goes from the second viewpoint and grasps only within 2.5 m of the true target (closed_loop's
+# MAX_APPROACH_M): a first confirmation from 2.2-2.4 m put the second there too, and with the drift of a
+# cluttered room the grasp fell short (2.6-2.9 m). A ball in a box is in view from about 1.5 to 1.9 m.
+VERIFY_MAX_RADIUS_M = 1.9
 VERIFY_KEEP_M = 1.0  # the behavior's target within this of the verified one counts as the same
 PROGRESS_WINDOW = 8  # cycles of "moving" that must get the robot at least MIN_PROGRESS_M from where it was
 MIN_PROGRESS_M = 0.4  # remembered collision spots (the oldest are forgotten: the robot may have been wrong)
@@ -316,10 +320,12 @@ class Executive:
 
     def verify_target(self, pose: Transform, target: WorldObject, objects: Iterable[WorldObject] = ()) -> Verification:
         """Start a second look at ``target`` (seen, confirmed from ``pose``): the first reachable
-        viewpoint at the same distance, rotated by +-1 then +-2 ``VERIFY_ANGLE_RAD`` about the target."""
+        viewpoint at the same distance (at most ``VERIFY_MAX_RADIUS_M``: the arm goes from there),
+        rotated by +-1 then +-2 ``VERIFY_ANGLE_RAD`` about the target."""
         x, y = float(pose.translation[0]), float(pose.translation[1])
         tx, ty = float(target.position[0]), float(target.position[1])
         r, a0 = math.hypot(x - tx, y - ty), math.atan2(y - ty, x - tx)
+        r = min(r, VERIFY_MAX_RADIUS_M)
         obstacles = [o for o in objects if o.id != target.id and not o.is_predicted]
         goal = None
         walls = self.grid.walls()
