@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 
 from toolkit.messages import Behavior, CameraIntrinsics, Frame, Observation3D, StepResult, WorldHypothesis, WorldObject
+from toolkit.pipeline.policies import GoalPolicy
 from toolkit.planning.executive import VERIFY_MAX_RADIUS_M, Executive, MotionStatus
 from toolkit.planning.grid import OccupancyGrid
-from toolkit.pipeline.policies import GoalPolicy
 from toolkit.planning.policy import Candidate
 from toolkit.replay import closed_loop as cl
 from toolkit.replay.closed_loop import task_step
@@ -170,7 +170,7 @@ def test_a_hypothesis_in_a_seen_box_is_looked_at_from_another_side_before_its_pl
     first = Transform.from_xy_yaw(2.5, 4.0, 0.0)
     ts = look_until_given_up(pipe, ex, first)
     assert pipe.looked == [] and any("another side" in w for w in ts.warnings)
-    assert pipe.policy._tried(HYP_BALL) == [(2.5, 4.0)]  # goals for the place now avoid the first stand-off
+    assert pipe.policy._tried(HYP_BALL.position) == [(2.5, 4.0)]  # goals for the place now avoid the first stand-off
     ts = look_until_given_up(pipe, ex, Transform.from_xy_yaw(4.0, 2.5, math.pi / 2))
     assert len(pipe.looked) == 1 and math.dist(pipe.looked[0][0], (4.0, 4.0)) < 1e-9
     assert any("not there" in w for w in ts.warnings)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from typing import Sequence
 
 import numpy as np
 
@@ -63,7 +64,7 @@ class GoalPolicy:
 
         def goal_of(o: WorldObject) -> tuple[float, float, float]:
             keep = self.commitment.goal_for(o) if self.commitment is not None else None
-            tried = self._tried(o)
+            tried = self._tried(o.position)
             goal = goal_near(o, rxy, self.grid, view=self.view, avoid=tried, blocked=blocked, reach=reach, keep=keep,
                              sight_only=True)
             for k in (0, 1):
@@ -95,26 +96,27 @@ class GoalPolicy:
         """Behaviors targeting ``xy`` are discounted by ``LOOKED_DISCOUNT`` from now on, and goals there
         avoid ``viewpoint``."""
         self.looked.append((float(xy[0]), float(xy[1])))
-        if self.commitment is not None:
-            self.commitment.release_near(xy, LOOKED_RADIUS_M)
-        if viewpoint is not None:
-            self.viewpoints.append(((float(xy[0]), float(xy[1])), (float(viewpoint[0]), float(viewpoint[1]))))
+        self._avoid(xy, viewpoint)
 
     def another_side(self, xy: tuple[float, float], viewpoint: tuple[float, float]) -> bool:
         """The robot looked at ``xy`` from ``viewpoint`` and saw nothing there. When no viewpoint was tried
         for that place before, goals there avoid this one from now on and True is returned (look from
         another side before the place is discounted); else False (give the place up: ``mark_looked``)."""
-        if any(math.dist(place, xy) < LOOKED_RADIUS_M for place, _ in self.viewpoints):
+        if self._tried(xy):
             return False
-        self.viewpoints.append(((float(xy[0]), float(xy[1])), (float(viewpoint[0]), float(viewpoint[1]))))
-        if self.commitment is not None:
-            self.commitment.release_near(xy, LOOKED_RADIUS_M)
+        self._avoid(xy, viewpoint)
         return True
 
-    def _tried(self, o: WorldObject) -> list[tuple[float, float]]:
-        if not self.viewpoints:
-            return []
-        return [vp for place, vp in self.viewpoints if math.dist(place, o.position[:2]) < LOOKED_RADIUS_M]
+    def _avoid(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None) -> None:
+        """Nothing is kept near ``xy`` any more, and goals there avoid ``viewpoint``."""
+        if self.commitment is not None:
+            self.commitment.release_near(xy, LOOKED_RADIUS_M)
+        if viewpoint is not None:
+            self.viewpoints.append(((float(xy[0]), float(xy[1])), (float(viewpoint[0]), float(viewpoint[1]))))
+
+    def _tried(self, xy: Sequence[float]) -> list[tuple[float, float]]:
+        """The viewpoints already tried for the place at ``xy``."""
+        return [vp for place, vp in self.viewpoints if math.dist(place, xy[:2]) < LOOKED_RADIUS_M]
 
     def _discount_looked(self, cands: list[Candidate]) -> list[Candidate]:
         if not self.looked:

@@ -251,9 +251,9 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
             looking = motion.status is MotionStatus.LOOKING
             vp = robot.translation[:2] if looking or goal is None else goal[:2]
             t = cand.target
-            top = pipe.top_world()
             where = f"{t.class_name}? at ({t.position[0]:.1f}, {t.position[1]:.1f}) for {ex.looks} cycles"
-            if (looking and t.is_predicted and in_seen_container(t, top.objects if top else ())
+            top = pipe.top_world() if looking and t.is_predicted else None
+            if (top is not None and in_seen_container(t, top.objects)
                     and pipe.look_from_another_side(t.position[:2], (float(vp[0]), float(vp[1])))):
                 warnings.append(f"looked at {where}: not seen from ({vp[0]:.1f}, {vp[1]:.1f}), looking from another side")
             else:
