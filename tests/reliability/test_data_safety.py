@@ -13,6 +13,7 @@ import pytest
 from reliability_helpers import cli, one_line_error
 
 from toolkit.atomic import recover
+from toolkit.errors import OutputError
 
 
 def _dead_pid() -> int:
@@ -89,7 +90,7 @@ def test_rerun_recording_of_a_failed_run_keeps_the_old_file(tmp_path):
     path = tmp_path / "out.rrd"
     path.write_bytes(b"the good recording")
     with pytest.raises(RuntimeError):
-        rec = RerunRecording(path)
+        rec = RerunRecording(path, force=True)
         try:
             rec.run("ap").log_text(0.0, "half a run")
             raise RuntimeError("the run fails")
@@ -97,7 +98,9 @@ def test_rerun_recording_of_a_failed_run_keeps_the_old_file(tmp_path):
             rec.close()
     assert path.read_bytes() == b"the good recording"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.rrd"]
-    rec = RerunRecording(path)
+    with pytest.raises(OutputError, match="already exists; pass --force"):
+        RerunRecording(path)
+    rec = RerunRecording(path, force=True)
     rec.run("ap").log_text(0.0, "a whole run")
     rec.close()
     assert path.read_bytes()[:4] != b"the " and sorted(p.name for p in tmp_path.iterdir()) == ["out.rrd"]

@@ -39,7 +39,7 @@ def register(sub) -> None:
     p2.add_argument("--max-tasks", type=int, default=None, help="exit after this many tasks ended (default: run until SIGINT)")
     p2.add_argument("--timeout", type=float, default=None, help="exit after this many wall seconds")
     p2.add_argument("--record", metavar="RUN.mcap", help="record every message received and sent (MCAP, ROS 2 schemas)")
-    p2.add_argument("--force", action="store_true", help="replace an existing --record or --json file")
+    p2.add_argument("--force", action="store_true", help="replace an existing --record, --json or --rerun file")
     p2.add_argument("--json", metavar="PATH", help="write the run's result (Table 1 rows, counts, latencies) as JSON")
     p2.add_argument("--rerun", metavar="OUT.rrd", help="write a Rerun recording of the run")
     p2.add_argument("--spawn", action="store_true", help="stream to a Rerun viewer instead of a file")
@@ -58,7 +58,10 @@ def register(sub) -> None:
     d.add_argument("--mode", choices=("ap", "ep", "both"), default="both")
     d.add_argument("--rate", type=float, default=2.0, help="simulated seconds per wall second (default 2)")
     d.add_argument("--camera-hz", type=float, default=15.0)
-    d.add_argument("--out", default="runs/live-demo", help="output folder: recordings and results (default runs/live-demo)")
+    d.add_argument("--out", default="runs/live-demo",
+                   help="output folder: recordings and results (default runs/live-demo); a second run replaces its own outputs")
+    d.add_argument("--force", action="store_true",
+                   help="replace files in --out of the demo's output names that no aptk command wrote there")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--timeout", type=float, default=900.0, help="wall seconds allowed per mode (default 900)")
     d.set_defaults(func=cmd_demo)
@@ -147,11 +150,14 @@ def cmd_run(args) -> int:
         raise ConfigError(f"--connect-timeout {args.connect_timeout:g}: give seconds in (0, 3600]")
     if args.json:
         check_output_path(args.json, what="--json", force=args.force)
+    if args.record:  # before connecting: a run that cannot keep its recording should not start
+        check_output_path(args.record, what="--record", force=args.force)
     logger, rr = None, None
     if args.rerun or args.spawn:
         from ..viz.rerun_log import RerunRecording
 
-        rr = RerunRecording(args.rerun if args.rerun else None, spawn=bool(args.spawn) and not args.rerun, roots=(args.mode,))
+        rr = RerunRecording(args.rerun if args.rerun else None, spawn=bool(args.spawn) and not args.rerun, roots=(args.mode,),
+                            force=args.force)
         logger = rr.run(args.mode)
     t = ZenohTransport(connect=[args.connect], namespace=args.namespace, wait_s=args.connect_timeout)
     try:
@@ -190,7 +196,7 @@ def cmd_demo(args) -> int:
     from .demo import demo
 
     return demo(args.world, Path(args.out), modes=["ap", "ep"] if args.mode == "both" else [args.mode], rate=args.rate,
-                camera_hz=args.camera_hz, seed=args.seed, timeout_s=args.timeout)
+                camera_hz=args.camera_hz, seed=args.seed, timeout_s=args.timeout, force=args.force)
 
 
 def cmd_check(args) -> int:

@@ -46,6 +46,7 @@ def register(sub) -> None:
                         "share of its recall at 0.30 on calib (default: the highest within 0.02 of it; the general "
                         "detector keeps its own)")
     e.add_argument("--save", type=Path, metavar="FILE", help="also write the result as JSON to FILE")
+    e.add_argument("--force", action="store_true", help="replace an existing --save file")
     e.add_argument("--quiet", action="store_true")
     e.set_defaults(func=_eval)
 
@@ -100,6 +101,10 @@ def _eval(args) -> int:
 
     if args.recall_keep is not None and not (args.record and 0.0 < args.recall_keep <= 1.0):
         raise PerceptionError(f"--recall-keep needs --record and a share in (0, 1], got {args.recall_keep}")
+    if args.save:  # before minutes of evaluation
+        from ..atomic import check_output_path
+
+        check_output_path(args.save, what="--save", force=args.force)
     bank = DetectorBank.load(args.bank)
     quiet = args.quiet or args.json
     spec = D.SMOKE_EVAL if args.smoke else D.EVAL

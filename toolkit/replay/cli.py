@@ -17,6 +17,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", metavar="PATH", help="write the results as JSON (and Parquet beside it)")
     p.add_argument("--rerun", metavar="OUT.rrd", help="write a Rerun recording with both runs side by side")
     p.add_argument("--spawn", action="store_true", help="open the Rerun viewer instead of writing a file")
+    p.add_argument("--force", action="store_true", help="replace existing --json / --rerun files (once the run is complete)")
     p.add_argument("--paper", action="store_true", help="print the paper's Table 1 figures beside ours")
     p.add_argument("--quiet", action="store_true", help="no progress display")
 
@@ -56,7 +57,9 @@ def register(sub) -> None:
 
     p = sub.add_parser("demo", help="record the indoor world, ingest it, run AP and EP closed loop, write the .rrd",
                        description="The README's main command: simulate, ingest, replay and run both modes.")
-    p.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
+    p.add_argument("--out", default="runs/demo", help="output folder (default runs/demo); a second run replaces its own outputs")
+    p.add_argument("--force", action="store_true",
+                   help="replace files in --out of the demo's output names that no aptk command wrote there")
     p.add_argument("--particles", type=int, default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true")
@@ -103,7 +106,8 @@ def open_rerun(args, roots):
     if getattr(args, "rerun", None) or getattr(args, "spawn", False):
         from ..viz.rerun_log import RerunRecording
 
-        return RerunRecording(args.rerun if args.rerun else None, spawn=bool(args.spawn) and not args.rerun, roots=roots)
+        return RerunRecording(args.rerun if args.rerun else None, spawn=bool(args.spawn) and not args.rerun, roots=roots,
+                              force=args.force)
     return None
 
 
@@ -166,7 +170,8 @@ def parse_bounds(s: str | None):
 
 
 def check_outputs(args) -> None:
-    """--json and --rerun are checked before the run: a place that cannot be written fails now, not after it."""
+    """--json and --rerun are checked before the run: a place that cannot be written, or an existing file
+    without --force, fails now, not after it."""
     from ..atomic import check_output_path
 
     if getattr(args, "json", None):
@@ -174,10 +179,10 @@ def check_outputs(args) -> None:
             from ..errors import ConfigError
 
             raise ConfigError(f"--json {args.json}: give the JSON path; the Parquet file is written beside it")
-        check_output_path(args.json, what="--json")
-        check_output_path(Path(args.json).with_suffix(".parquet"), what="--json (its Parquet file)")
+        check_output_path(args.json, what="--json", force=args.force)
+        check_output_path(Path(args.json).with_suffix(".parquet"), what="--json (its Parquet file)", force=args.force)
     if getattr(args, "rerun", None):
-        check_output_path(args.rerun, what="--rerun")
+        check_output_path(args.rerun, what="--rerun", force=args.force)
 
 
 def cmd_replay(args) -> int:
@@ -237,4 +242,4 @@ def cmd_compare(args) -> int:
 def cmd_demo(args) -> int:
     from .demo import demo
 
-    return demo(Path(args.out), particles=args.particles, seed=args.seed, quiet=args.quiet)
+    return demo(Path(args.out), particles=args.particles, seed=args.seed, quiet=args.quiet, force=args.force)

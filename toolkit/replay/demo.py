@@ -10,6 +10,9 @@
 5. print Table 1 for both clocks side by side with the paper's columns, write ``OUT/results.json``
    (+ Parquet; the husky-2019 runs), ``OUT/results-measured.json`` and ``OUT/demo.rrd`` (the husky-2019
    runs side by side; open it with ``rerun OUT/demo.rrd``).
+
+Run again into the same folder, it replaces its own earlier outputs; a file of one of those names
+that no aptk command wrote there is refused before any work unless ``--force`` (toolkit/output_folder.py).
 """
 
 from __future__ import annotations
@@ -30,9 +33,14 @@ def _dataset_cls():
     return Dataset
 
 
-def demo(out: Path, *, particles: int | None = None, seed: int = 0, quiet: bool = False) -> int:
+OUTPUTS = ("dataset", "demo.rrd", "results.json", "results.parquet", "results-measured.json", "results-measured.parquet",
+           "replay.json", "replay.parquet")
+
+
+def demo(out: Path, *, particles: int | None = None, seed: int = 0, quiet: bool = False, force: bool = False) -> int:
     from ..config import RunConfig
     from ..ingest.core import IngestOptions, ingest
+    from ..output_folder import OutputFolder
     from ..sim.world import load_world
     from ..viz.rerun_log import RerunRecording
     from .closed_loop import run_closed_loop
@@ -42,7 +50,7 @@ def demo(out: Path, *, particles: int | None = None, seed: int = 0, quiet: bool 
     from .report import print_tasks
     from .results import write_results
 
-    out.mkdir(parents=True, exist_ok=True)
+    folder = OutputFolder(out, OUTPUTS, command="aptk demo", force=force)
     t_all = time.perf_counter()
     world = load_world(WORLD)
     if SAMPLE_LOG.is_file():
@@ -57,16 +65,18 @@ def demo(out: Path, *, particles: int | None = None, seed: int = 0, quiet: bool 
 
             t0 = time.perf_counter()
             summary = record_run(world, log, seed=seed)
+            folder.wrote(log.name)
             print(f"[1/5] recorded {log} with the simulator in {time.perf_counter() - t0:.1f} s: {summary}")
     t0 = time.perf_counter()
     ds_path = out / "dataset"
-    s = ingest([log], ds_path, IngestOptions(force=True, quiet=quiet))
+    s = ingest([log], ds_path, IngestOptions(force=True, quiet=quiet))  # the folder check above allowed it
+    folder.wrote(ds_path.name)
     print(f"[2/5] ingested in {time.perf_counter() - t0:.1f} s: " + "; ".join(s.lines()))
     ds = _dataset_cls().open(ds_path)
     world = ds.world() or world
 
     cfg = RunConfig(particles=particles or 10, seed=seed)
-    rr = RerunRecording(out / "demo.rrd", roots=("ap", "ep"))
+    rr = RerunRecording(out / "demo.rrd", roots=("ap", "ep"), force=True)
     try:
         rep = replay(ds, cfg.replace(mode="ap"), quiet=quiet, dataset_path=str(ds_path))
         c = rep.entry["counts"]
@@ -86,9 +96,12 @@ def demo(out: Path, *, particles: int | None = None, seed: int = 0, quiet: bool 
                       f"{run.metrics.frames} cycles, {time.perf_counter() - t0:.1f} s wall")
     finally:
         rr.close()
+    folder.wrote("demo.rrd")
     j, pq = write_results(out / "results.json", runs[PAPER_PROFILE])
     jm, _ = write_results(out / "results-measured.json", runs["measured"])
     write_results(out / "replay.json", [rep.entry])
+    folder.wrote("results.json", "results.parquet", "results-measured.json", "results-measured.parquet",
+                 "replay.json", "replay.parquet")
     print(f"[5/5] {world.name}: Table 1, the paper's protocol on the {PAPER_PROFILE} compute profile "
           "(the paper's robot computer: EP 4.141 s, AP 0.700 s per loop; paper's columns for reference)")
     print("      " + clock_label(runs[PAPER_PROFILE][0]["clock"]))

@@ -68,6 +68,7 @@ def register(sub) -> None:
     e.add_argument(
         "--json", metavar="PATH", help="write the result as JSON (and Parquet beside it), as aptk run --json"
     )
+    e.add_argument("--force", action="store_true", help="replace existing --json / --rerun files")
     e.set_defaults(func=cmd_episode)
 
     ls = s.add_parser("specs", help="list the bundled sweep specs")
@@ -128,12 +129,15 @@ def cmd_episode(args) -> int:
     if len(eps) != 1:
         raise SweepError(f"{args.sweep}: {'no episode' if not eps else f'{len(eps)} episodes'} with key {args.key!r}")
     ep = eps[0]
+    from ..replay.cli import check_outputs
+
+    check_outputs(args)  # before the episode runs, as aptk run does
     print(f"episode {ep.key}: {ep.label} ({ep.kind})", flush=True)
     rr = None
     if args.rerun:
         from ..viz.rerun_log import RerunRecording
 
-        rr = RerunRecording(args.rerun, roots=[ep.mode])
+        rr = RerunRecording(args.rerun, roots=[ep.mode], force=args.force)
     try:
         from .episode import TextLog
 

@@ -55,7 +55,8 @@ class RerunRecording:
     """One .rrd (or a spawned viewer) holding several runs side by side."""
 
     def __init__(self, path: str | Path | None = None, *, spawn: bool = False, roots: Sequence[str] = ("ap", "ep"),
-                 recording_id: str = "aptk") -> None:
+                 recording_id: str = "aptk", force: bool = False) -> None:
+        """An existing file at ``path`` is replaced (when the run ends normally) only with ``force``."""
         import rerun as rr
 
         self.rr = rr
@@ -67,7 +68,7 @@ class RerunRecording:
             # written to a hidden sibling and renamed by close(): a failed or interrupted run keeps the old .rrd
             from ..atomic import check_output_path, recover, temp_name
 
-            check_output_path(self.path, what="--rerun")
+            check_output_path(self.path, what="--rerun", force=force)
             self.path.parent.mkdir(parents=True, exist_ok=True)
             recover(self.path)
             self._tmp = self.path.with_name(temp_name(self.path) + "rrd")
