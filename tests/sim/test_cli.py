@@ -41,3 +41,13 @@ def test_worlds_lists_bundled(capsys):
     assert main(["sim", "worlds"]) == 0
     out = capsys.readouterr().out
     assert "indoor-controlled" in out and "outdoor-exploratory" in out
+
+
+def test_render_refuses_one_path_for_colour_and_depth(tmp_path, capsys):
+    png = tmp_path / "v.png"
+    rc = main(["sim", "render", "--pose", "2,2,0", "--out", str(png), "--depth-out", str(tmp_path / "." / "v.png"),
+               "--width", "80", "--height", "60"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "--depth-out" in err and "same file as --out" in err and "Traceback" not in err
+    assert not png.exists()

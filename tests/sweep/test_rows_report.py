@@ -95,6 +95,18 @@ def test_rows_are_one_file_per_episode_and_read_by_pandas_polars_duckdb(sweep):
     assert json.loads(ok["behaviors_json"].iloc[0])[0][:2] == ["retrieve", "obj1"]
 
 
+def test_a_narrower_spec_keeps_the_other_rows_on_disk_but_out_of_its_results(sweep, tmp_path):
+    s, out = sweep
+    narrow = parse_spec_text(SPEC.replace("seeds: 0-2", "seeds: 0-1"), str(tmp_path / "spec.yaml"), base=tmp_path)
+    kept = {e.key for e in narrow.episodes}
+    assert kept < {e.key for e in s.episodes}  # the same episodes' keys, fewer of them
+    import pandas as pd
+
+    df = pd.read_parquet(rows.compact(out, kept))
+    assert set(df["key"]) == kept and len(df) == 8
+    assert rows.done_keys(out) == {e.key for e in s.episodes}  # nothing deleted
+
+
 def test_paired_ratios_join_ap_and_ep_of_one_world_and_seed(sweep):
     _, out = sweep
     df = rows.read_rows(out).to_pandas()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 
 def register(subparsers) -> None:
@@ -81,8 +82,6 @@ def _load(args):
     from .world import load_world
 
     if args.world_file:
-        from pathlib import Path
-
         if not Path(args.world_file).is_file():
             raise WorldSpecError(f"--world-file {args.world_file}: no such file")
         return load_world(args.world_file)
@@ -90,8 +89,6 @@ def _load(args):
 
 
 def _record(args) -> int:
-    from pathlib import Path
-
     from .record import parse_instruction, parse_route, record_run
 
     world = _load(args)
@@ -178,6 +175,8 @@ def _render(args) -> int:
 
     check_output_path(args.out, what="--out", force=args.force)
     if args.depth_out:
+        if Path(args.depth_out).resolve() == Path(args.out).resolve():
+            raise ConfigError(f"--depth-out {args.depth_out}: the same file as --out; give the depth image its own path")
         check_output_path(args.depth_out, what="--depth-out", force=args.force)
     world = _load(args)
     r = Renderer(world, default_intrinsics(args.width, args.height), seed=args.seed, noise=not args.no_noise)

@@ -103,6 +103,9 @@ def cmd_run(args) -> int:
         if len(failed) > 20:
             print(f"  ... and {len(failed) - 20} more in {out / rows.LOGS}")
         print(f"rerun one alone with `aptk sweep episode {shlex.quote(str(out))} KEY`, all of them with --retry-failed")
+    if summary.others:
+        print(f"{summary.others} row(s) in {out / rows.ROWS} are of episodes not in this spec: kept there, "
+              f"left out of {summary.results.name if summary.results else 'the results'} and the report")
     print(f"wrote {summary.results}; report with `aptk sweep report {shlex.quote(str(out))}`")
     return 1 if failed else 0
 

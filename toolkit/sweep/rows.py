@@ -186,9 +186,17 @@ def failed_keys(sweep_dir: Path) -> set[str]:
     return {k for k, e in zip(t.column("key").to_pylist(), t.column("error").to_pylist()) if e is not None}
 
 
-def compact(sweep_dir: Path) -> Path:
-    """``results.parquet``: all rows in one file, sorted by key; rewritten whole, atomically."""
+def compact(sweep_dir: Path, keys: set[str] | None = None) -> Path:
+    """``results.parquet``: the rows in one file, sorted by key; rewritten whole, atomically.
+
+    With ``keys`` (the spec's episodes) only their rows go in: rows an earlier spec left in the folder
+    stay in ``rows/`` (never deleted, reused if a spec asks for them again) but are not this spec's result.
+    """
     t = read_rows(sweep_dir)
+    if keys is not None and t.num_rows:
+        import pyarrow.compute as pc
+
+        t = t.filter(pc.is_in(t.column("key"), value_set=pa.array(sorted(keys), pa.string())))
     t = t.sort_by("key") if t.num_rows else t
     path = sweep_dir / RESULTS
     with atomic_path(path) as tmp:

@@ -48,6 +48,7 @@ class SweepSummary:
     bookkeeping_cpu_s: list[float] = field(default_factory=list)  # the same, this process's CPU time
     where: str = ""
     results: Path | None = None
+    others: int = 0  # rows in the folder from episodes not in this spec (kept, not in results)
 
 
 def read_meta(sweep_dir: Path) -> dict:
@@ -134,5 +135,6 @@ def run_sweep(
             }
         )
         write_json_atomic(out / META, meta)
-    summary.results = rows.compact(out)
+    summary.results = rows.compact(out, {e.key for e in spec.episodes})
+    summary.others = len(rows.done_keys(out) - {e.key for e in spec.episodes})
     return summary
