@@ -80,6 +80,49 @@ def test_a_hypothesized_target_is_kept_through_particle_weight_swings_on_the_way
     assert c2.lapses == 1
 
 
+def test_a_kept_target_the_nearest_rank_hides_stays_while_its_object_is_in_the_map():
+    """The behavior model gives the nearest fitting object nearly all the probability: of two seen
+    targets only the nearer is a candidate, and which one flips as the robot crosses between them."""
+    from toolkit.planning.policy import ABSENT_CYCLES
+
+    a, b = cand("a", 4.0, 1.0, 1.0, predicted=False), cand("b", 4.0, -1.0, 1.0, predicted=False)
+    objects = (a.target, b.target)
+    robot = (0.0, 0.5)
+    c = Commitment()
+    assert choose_committed([a], robot, goal_of, dist_from(robot), c, objects).behavior.target == "a"
+    robot = (0.0, -0.5)  # now "b" is the nearer: the candidates hold only it
+    for _ in range(ABSENT_CYCLES):
+        best = choose_committed([b], robot, goal_of, dist_from(robot), c, objects)
+        assert best.behavior.target == "a" and best.probability == 1.0 and c.switches == 0
+    # missing for longer than that: the language has let it go, and the commitment does too
+    assert choose_committed([b], robot, goal_of, dist_from(robot), c, objects).behavior.target == "b"
+    assert c.switches == 1
+    # without its object in the map there is nothing to keep
+    c2 = Commitment()
+    choose_committed([a], robot, goal_of, dist_from(robot), c2, objects)
+    assert choose_committed([b], robot, goal_of, dist_from(robot), c2, (b.target,)).behavior.target == "b"
+    # a challenger 1.5 times better still takes over from a kept target that is absent
+    c3 = Commitment()
+    choose_committed([cand("a", 4.0, 1.0, 0.3, predicted=False)], robot, goal_of, dist_from(robot), c3, objects)
+    assert choose_committed([b], robot, goal_of, dist_from(robot), c3, objects).behavior.target == "b"
+
+
+def test_a_place_looked_at_for_one_class_is_not_discounted_for_another():
+    from toolkit.pipeline.policies import LOOKED_DISCOUNT, GoalPolicy
+
+    pol = GoalPolicy(OccupancyGrid((0.0, 0.0, 8.0, 8.0), 0.1))
+    ball = WorldObject("b", "ball", (4.0, 4.0, 0.1), is_predicted=True)
+    crackers = WorldObject("c", "crackers_box", (4.1, 4.0, 0.1))
+    cands = [Candidate(Behavior("retrieve", "b", "ball", 1.0), 1.0, ball, (0,)),
+             Candidate(Behavior("pickup", "c", "crackers_box", 1.0), 1.0, crackers, (0,))]
+    pol.mark_looked((4.0, 4.0), (3.0, 4.0), "ball")  # the box was looked into for a ball
+    got = {c.target.class_name: c.probability for c in pol._discount_looked(cands)}
+    assert got == {"ball": LOOKED_DISCOUNT, "crackers_box": 1.0}
+    pol.mark_looked((4.0, 4.0), None)  # no class given: the place is doubted for anything
+    got = {c.target.class_name: c.probability for c in pol._discount_looked(cands)}
+    assert got == {"ball": LOOKED_DISCOUNT**2, "crackers_box": LOOKED_DISCOUNT}
+
+
 def test_the_goal_next_to_a_kept_target_does_not_jump_sides():
     g = OccupancyGrid((0.0, 0.0, 10.0, 10.0), 0.1)
     target = WorldObject("box", "box", (5.0, 5.0, 0.15), (0.6, 0.5, 0.3))

@@ -235,7 +235,7 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
     if arrived:
         unconfirmed += 1
         if unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
-            pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2])
+            pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2], pipe.best.target.class_name)
             ex.verification = None  # a place given up is not being verified any more
             unconfirmed = 0
             t = pipe.best.target
@@ -257,7 +257,7 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
                     and pipe.look_from_another_side(t.position[:2], (float(vp[0]), float(vp[1])))):
                 warnings.append(f"looked at {where}: not seen from ({vp[0]:.1f}, {vp[1]:.1f}), looking from another side")
             else:
-                pipe.mark_looked(t.position[:2], vp)
+                pipe.mark_looked(t.position[:2], vp, t.class_name)
                 warnings.append(f"looked at {where}: not there")
         ex.reset_target()
     return TaskStep(motion, unconfirmed, False, tuple(warnings))
