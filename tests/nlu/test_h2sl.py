@@ -27,6 +27,29 @@ def test_round_trip_and_validate(h2sl_dir, tmp_path):
     assert validate_corpus(tmp_path / "ours")["errors"] == []
 
 
+def test_a_second_import_or_export_keeps_an_edited_file_unless_forced(h2sl_dir, tmp_path, capsys):
+    from toolkit.cli import main
+
+    ours, xml = tmp_path / "ours", tmp_path / "xml"
+    assert main(["corpus", "import-h2sl", str(h2sl_dir), "--out", str(ours)]) == 0
+    assert main(["corpus", "import-h2sl", str(h2sl_dir), "--out", str(ours)]) == 0  # its own files
+    assert main(["corpus", "export-h2sl", str(ours), "--out", str(xml)]) == 0
+    assert main(["corpus", "export-h2sl", str(ours), "--out", str(xml)]) == 0
+    edited = ours / "example_0030.json"
+    mine = edited.read_text().replace("walk to the left of the sofa", "walk to the left of the couch")
+    edited.write_text(mine)
+    (ours / ".aptk-outputs").unlink()  # the record lost: a changed file is then someone's
+    capsys.readouterr()
+    assert main(["corpus", "import-h2sl", str(h2sl_dir), "--out", str(ours)]) == 2
+    assert "example_0030.json" in capsys.readouterr().err and edited.read_text() == mine
+    assert main(["corpus", "import-h2sl", str(h2sl_dir), "--out", str(ours), "--force"]) == 0
+    assert "the sofa" in edited.read_text()
+    (xml / "example_0001.xml").write_text("<mine/>")
+    (xml / ".aptk-outputs").unlink()
+    assert main(["corpus", "export-h2sl", str(ours), "--out", str(xml)]) == 2
+    assert (xml / "example_0001.xml").read_text() == "<mine/>"
+
+
 def test_unsupported_symbol_names_file_and_element(tmp_path):
     p = tmp_path / "bad.xml"
     p.write_text('<?xml version="1.0"?><root><instruction text="go to the box"/><world time="0">'

@@ -82,6 +82,29 @@ def test_corpus_build_removes_only_files_it_wrote(capsys, tmp_path):
     assert sorted(p.name for p in out.glob("*.json")) == ["b001.json", "notes.json"]
 
 
+def test_corpus_writers_refuse_a_changed_file_they_did_not_write(capsys, tmp_path):
+    """An annotator's edit of an imported instruction is not replaced by a second import, an augment or
+    a build into the same folder without --force; what they wrote themselves they replace."""
+    src = tmp_path / "src.txt"
+    src.write_text(SOURCE)
+    out = tmp_path / "corpus"
+    out.mkdir()
+    (out / "b002.json").write_text('{"edited": "by hand"}')
+    rc, _text, err = cli(capsys, "corpus", "build", "--source", src, "--out", out)
+    assert rc == 2 and "b002.json" in err and "--force" in err and "Traceback" not in err
+    assert (out / "b002.json").read_text() == '{"edited": "by hand"}' and not (out / "b001.json").exists()
+    assert cli(capsys, "corpus", "build", "--source", src, "--out", out, "--force")[0] == 0
+    assert cli(capsys, "corpus", "build", "--source", src, "--out", out)[0] == 0  # its own files now
+    aug = tmp_path / "aug"
+    assert cli(capsys, "corpus", "augment", "--corpus", out, "--out", aug, "--per-entry", "1")[0] == 0
+    assert cli(capsys, "corpus", "augment", "--corpus", out, "--out", aug, "--per-entry", "1", "--seed", "3")[0] == 0
+    victim = sorted(aug.glob("*.json"))[0]
+    victim.write_text('{"edited": "by hand"}')
+    (aug / ".aptk-outputs").unlink()  # no record of what wrote the folder: every changed file is someone's
+    rc, _text, err = cli(capsys, "corpus", "augment", "--corpus", out, "--out", aug, "--per-entry", "1")
+    assert rc == 2 and victim.name in err and victim.read_text() == '{"edited": "by hand"}'
+
+
 # 4 ---------------------------------------------------------------------------------------------
 def test_rerun_recording_of_a_failed_run_keeps_the_old_file(tmp_path):
     pytest.importorskip("rerun")

@@ -53,20 +53,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     b = c.add_parser("build", help="write corpus files from the compact hand-written source")
     b.add_argument("--source", default=None, help="source file (default corpus/source/base.txt)")
     b.add_argument("--out", default=None, help="corpus directory (default corpus/base)")
+    b.add_argument("--force", action="store_true", help=FORCE_HELP)
     b.set_defaults(func=_build)
     a = c.add_parser("augment", help="write the data-augmented training set (reproducible by seed)")
     a.add_argument("--corpus", default=None)
     a.add_argument("--out", required=True)
     a.add_argument("--per-entry", type=int, default=8)
     a.add_argument("--seed", type=int, default=0)
+    a.add_argument("--force", action="store_true", help=FORCE_HELP)
     a.set_defaults(func=_augment)
     h = c.add_parser("import-h2sl", help="read h2sl XML instructions (adcg branch format) into a corpus")
     h.add_argument("dir")
     h.add_argument("--out", required=True)
+    h.add_argument("--force", action="store_true", help=FORCE_HELP)
     h.set_defaults(func=_import_h2sl)
     x = c.add_parser("export-h2sl", help="write a corpus (generic symbols layer) as h2sl XML")
     x.add_argument("dir")
     x.add_argument("--out", required=True)
+    x.add_argument("--force", action="store_true", help=FORCE_HELP)
     x.set_defaults(func=_export_h2sl)
     from ..annotate.cli import register_corpus_agreement  # the agreement figures live with the annotation tool
 
@@ -191,6 +195,8 @@ def _validate(args) -> int:
     return 0 if not rep["errors"] else 1
 
 
+FORCE_HELP = ("replace files in --out of the names it writes that no aptk corpus command wrote there "
+              "and that hold something else (without it they are refused, before anything is written)")
 BUILD_MANIFEST = ".aptk-build-manifest"  # no .json suffix: the corpus loaders read *.json
 
 
@@ -209,7 +215,7 @@ def _build(args) -> int:
         before = set(json.loads(manifest.read_text(encoding="utf-8")).get("files", [])) if manifest.is_file() else set()
     except (ValueError, AttributeError):
         before = set()
-    n = save_corpus(entries, out)
+    n = save_corpus(entries, out, command="aptk corpus build", force=args.force, owned=before)
     now = {f"{e.id}.json" for e in entries}
     stale = sorted(f for f in before - now if (out / f).is_file() and "/" not in f)
     for f in stale:
@@ -225,7 +231,7 @@ def _augment(args) -> int:
 
     base = _load_base(args.corpus)
     data = augment(base, per_entry=args.per_entry, seed=args.seed)
-    n = save_corpus(data, args.out)
+    n = save_corpus(data, args.out, command="aptk corpus augment", force=args.force)
     print(f"wrote {n} entries ({len(base)} base + {n - len(base)} variants, seed {args.seed}) to {args.out}")
     return 0
 
@@ -235,7 +241,7 @@ def _import_h2sl(args) -> int:
     from .h2sl import import_dir
 
     entries = import_dir(args.dir)
-    n = save_corpus(entries, args.out)
+    n = save_corpus(entries, args.out, command="aptk corpus import-h2sl", force=args.force)
     print(f"imported {n} h2sl instructions from {args.dir} into {args.out}")
     return 0
 
@@ -243,6 +249,6 @@ def _import_h2sl(args) -> int:
 def _export_h2sl(args) -> int:
     from .h2sl import export_dir
 
-    n = export_dir(_load_base(args.dir), args.out)
+    n = export_dir(_load_base(args.dir), args.out, force=args.force)
     print(f"exported {n} instructions as h2sl XML to {args.out}")
     return 0

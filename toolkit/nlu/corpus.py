@@ -13,7 +13,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Iterable
 
-from ..atomic import write_json_atomic
+from ..atomic import write_text_atomic
 from ..errors import CorpusError
 from ..messages import WorldHypothesis, WorldObject
 from ..transforms import Transform
@@ -154,14 +154,38 @@ def load_corpus(path: str | Path | None = None) -> list[Entry]:
     return sorted((load_entry(f) for f in files), key=lambda e: e.id)
 
 
-def save_corpus(entries: Iterable[Entry], out_dir: str | Path) -> int:
+CORPUS_OUTPUTS = ".aptk-outputs"  # the output list of a corpus folder (no .json suffix: the loaders read *.json)
+
+
+def write_corpus_files(out_dir: str | Path, files: dict[str, str], *, command: str, force: bool = False,
+                       owned: Iterable[str] = ()) -> int:
+    """Write ``files`` (name -> text) into ``out_dir``, each atomically. A file of one of those names that
+    no aptk corpus command wrote there and that holds something else (an annotator's edit of an imported
+    instruction) is refused before anything is written, unless ``force`` (``output_folder``)."""
+    from ..output_folder import OutputFolder
+
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    n = 0
-    for e in entries:
-        write_json_atomic(out / f"{e.id}.json", e.to_json())
-        n += 1
-    return n
+
+    def unchanged(name: str) -> bool:
+        p = out / name
+        try:
+            return p.is_file() and p.read_bytes() == files[name].encode("utf-8")
+        except OSError:
+            return False
+
+    folder = OutputFolder(out, files, command=command, force=force, list_name=CORPUS_OUTPUTS,
+                          unchanged=unchanged, owned=owned)
+    for name, text in files.items():
+        write_text_atomic(out / name, text)
+    folder.wrote(*files)
+    return len(files)
+
+
+def save_corpus(entries: Iterable[Entry], out_dir: str | Path, *, command: str = "aptk corpus",
+                force: bool = False, owned: Iterable[str] = ()) -> int:
+    """Each entry as ``ID.json`` in ``out_dir`` (``write_corpus_files``)."""
+    files = {f"{e.id}.json": json.dumps(e.to_json(), indent=2) + "\n" for e in entries}
+    return write_corpus_files(out_dir, files, command=command, force=force, owned=owned)
 
 
 @lru_cache(maxsize=64)

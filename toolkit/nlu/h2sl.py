@@ -11,9 +11,8 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from ..atomic import write_text_atomic
 from ..errors import CorpusError
-from .corpus import Context, Entry
+from .corpus import Context, Entry, write_corpus_files
 from .symbols import Symbol
 from .tree import Phrase, Word
 
@@ -211,9 +210,7 @@ def to_xml(e: Entry) -> str:
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
-def export_dir(entries: list[Entry], out: str | Path) -> int:
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    for e in entries:
-        write_text_atomic(out / f"{e.id}.xml", to_xml(e))
-    return len(entries)
+def export_dir(entries: list[Entry], out: str | Path, *, command: str = "aptk corpus export-h2sl",
+               force: bool = False) -> int:
+    """Each entry as ``ID.xml`` in ``out``; another's file of such a name is refused (``write_corpus_files``)."""
+    return write_corpus_files(out, {f"{e.id}.xml": to_xml(e) for e in entries}, command=command, force=force)
