@@ -107,20 +107,20 @@ def test_a_kept_target_the_nearest_rank_hides_stays_while_its_object_is_in_the_m
     assert choose_committed([b], robot, goal_of, dist_from(robot), c3, objects).behavior.target == "b"
 
 
-def test_a_place_looked_at_for_one_class_is_not_discounted_for_another():
+def test_a_place_looked_at_for_one_class_does_not_discount_a_seen_object_of_another():
     from toolkit.pipeline.policies import LOOKED_DISCOUNT, GoalPolicy
 
     pol = GoalPolicy(OccupancyGrid((0.0, 0.0, 8.0, 8.0), 0.1))
     ball = WorldObject("b", "ball", (4.0, 4.0, 0.1), is_predicted=True)
-    crackers = WorldObject("c", "crackers_box", (4.1, 4.0, 0.1))
-    cands = [Candidate(Behavior("retrieve", "b", "ball", 1.0), 1.0, ball, (0,)),
-             Candidate(Behavior("pickup", "c", "crackers_box", 1.0), 1.0, crackers, (0,))]
+    crackers = WorldObject("c", "crackers_box", (4.1, 4.0, 0.1))  # seen in the box
+    mug = WorldObject("m", "mug", (3.9, 4.0, 0.1), is_predicted=True)  # hypothesized there
+    cands = [Candidate(Behavior("retrieve", o.id, o.class_name, 1.0), 1.0, o, (0,)) for o in (ball, crackers, mug)]
     pol.mark_looked((4.0, 4.0), (3.0, 4.0), "ball")  # the box was looked into for a ball
     got = {c.target.class_name: c.probability for c in pol._discount_looked(cands)}
-    assert got == {"ball": LOOKED_DISCOUNT, "crackers_box": 1.0}
-    pol.mark_looked((4.0, 4.0), None)  # no class given: the place is doubted for anything
+    assert got == {"ball": LOOKED_DISCOUNT, "crackers_box": 1.0, "mug": LOOKED_DISCOUNT}
+    pol.mark_looked((4.0, 4.0), (3.0, 4.0), "crackers_box")  # looked at for its own class: doubted
     got = {c.target.class_name: c.probability for c in pol._discount_looked(cands)}
-    assert got == {"ball": LOOKED_DISCOUNT**2, "crackers_box": LOOKED_DISCOUNT}
+    assert got == {"ball": LOOKED_DISCOUNT**2, "crackers_box": LOOKED_DISCOUNT, "mug": LOOKED_DISCOUNT**2}
 
 
 def test_the_goal_next_to_a_kept_target_does_not_jump_sides():

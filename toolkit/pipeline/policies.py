@@ -3,8 +3,10 @@
 ``GoalPolicy.choose``: beta* = argmax psi(d) P(beta) (``planning.policy``) over the behaviors of every
 world, d the path length to a reachable goal next to the target on the executive's obstacle mask
 (lidar grid, mapped objects, places it bumped into). Places the executive looked at without the
-map settling them are discounted (``mark_looked``) for the class it looked for there: a box looked
-into for a ball in one task is no reason to doubt the crackers box seen in it in the next.
+map settling them are discounted (``mark_looked``): a hypothesized target there whatever was looked
+for (the camera has seen the place; re-analysis ran the new classes' detectors over its frames), a
+seen one only where its own class was looked for: a box looked into for a ball in one task is no
+reason to doubt the crackers box seen in it in the next.
 """
 
 from __future__ import annotations
@@ -96,8 +98,9 @@ class GoalPolicy:
 
     def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None,
                     class_name: str | None = None) -> None:
-        """Behaviors targeting a ``class_name`` object (any, if None) at ``xy`` are discounted by
-        ``LOOKED_DISCOUNT`` from now on, and goals there avoid ``viewpoint``."""
+        """Behaviors targeting ``xy`` are discounted by ``LOOKED_DISCOUNT`` from now on (those of a seen
+        object only if it is of ``class_name``, or ``class_name`` is None), and goals there avoid
+        ``viewpoint``."""
         self.looked.append((float(xy[0]), float(xy[1]), class_name))
         self._avoid(xy, viewpoint)
 
@@ -127,7 +130,8 @@ class GoalPolicy:
         out = []
         for c in cands:
             n = sum(1 for x, y, cls in self.looked
-                    if (cls is None or cls == c.target.class_name) and math.dist((x, y), c.target.position[:2]) < LOOKED_RADIUS_M)
+                    if (cls is None or cls == c.target.class_name or c.target.is_predicted)
+                    and math.dist((x, y), c.target.position[:2]) < LOOKED_RADIUS_M)
             if n:
                 c = replace(c, probability=c.probability * LOOKED_DISCOUNT**n)
             out.append(c)
