@@ -3,6 +3,7 @@ the policy keeps a target through score jitter, leaves it for a clearly better o
 depth points mark a low object the lidar misses, and the executive drives around it instead of into it."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -86,6 +87,7 @@ def test_a_kept_target_the_nearest_rank_hides_stays_while_its_object_is_in_the_m
     from toolkit.planning.policy import ABSENT_CYCLES
 
     a, b = cand("a", 4.0, 1.0, 1.0, predicted=False), cand("b", 4.0, -1.0, 1.0, predicted=False)
+    a = replace(a, target=replace(a.target, existence=0.95, detections=5))  # believed: the arm would go for it
     objects = (a.target, b.target)
     robot = (0.0, 0.5)
     c = Commitment()
@@ -103,8 +105,13 @@ def test_a_kept_target_the_nearest_rank_hides_stays_while_its_object_is_in_the_m
     assert choose_committed([b], robot, goal_of, dist_from(robot), c2, (b.target,)).behavior.target == "b"
     # a challenger 1.5 times better still takes over from a kept target that is absent
     c3 = Commitment()
-    choose_committed([cand("a", 4.0, 1.0, 0.3, predicted=False)], robot, goal_of, dist_from(robot), c3, objects)
+    choose_committed([replace(a, probability=0.3)], robot, goal_of, dist_from(robot), c3, objects)
     assert choose_committed([b], robot, goal_of, dist_from(robot), c3, objects).behavior.target == "b"
+    # a doubtful detection (or a hypothesis) that drops out of the candidates is not held
+    for weak in (replace(a.target, existence=0.75), replace(a.target, detections=2), replace(a.target, is_predicted=True)):
+        c4 = Commitment()
+        choose_committed([replace(a, target=weak)], robot, goal_of, dist_from(robot), c4, (weak, b.target))
+        assert choose_committed([b], robot, goal_of, dist_from(robot), c4, (weak, b.target)).behavior.target == "b"
 
 
 def test_a_place_looked_at_for_one_class_does_not_discount_a_seen_object_of_another():

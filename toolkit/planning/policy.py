@@ -21,6 +21,10 @@ in a cycle, and which one changes as the robot crosses the line between them (a 
 target from its other side crossed it). The kept target is therefore kept while it is absent from the
 candidates but its object is still in the top world, for up to ``ABSENT_CYCLES`` cycles running, with
 the probability it last had as a candidate; a challenger still needs ``SWITCH_MARGIN`` to take over.
+Only a seen object the map believes (existence at least ``BELIEVED_EXISTENCE`` from at least
+``BELIEVED_DETECTIONS`` frames, what the arm needs) is held so: a hypothesis or a doubtful detection
+that drops out of the candidates has lost what little held it (outdoor-far 1 AP, held at 0.75 from
+three frames, lost its second task).
 
 While the robot is still on its way (the path to the kept goal longer than ``TRAVEL_M``) a hypothesized
 target lapses on evidence only below ``EVIDENCE_DROP_PREDICTED``: its probability is the weight of the
@@ -50,6 +54,13 @@ TRAVEL_M = 2.0  # path metres to the kept goal beyond which the robot is still t
 HEADWAY_SLACK_M = 1.0
 KEEP_RADIUS_M = 1.0  # the kept target is the candidate of its type and class this near (hypotheses move)
 ABSENT_CYCLES = 8  # cycles running the kept target may be missing from the candidates (module docstring)
+BELIEVED_EXISTENCE = 0.8  # a seen object the map believes real: the arm goes only for one
+BELIEVED_DETECTIONS = 3  # detected in at least this many frames (one strong false positive is not enough)
+
+
+def believed(o: WorldObject) -> bool:
+    """A seen object the map believes real (``BELIEVED_EXISTENCE``, ``BELIEVED_DETECTIONS``)."""
+    return not o.is_predicted and o.existence >= BELIEVED_EXISTENCE and o.detections >= BELIEVED_DETECTIONS
 
 
 def psi(distance_m: float) -> float:
@@ -148,7 +159,7 @@ class Commitment:
             kept = min(near, key=lambda c: math.dist(c.target.position[:2], self.xy))
             self.last_probability = kept.probability
             return kept
-        objs = [o for o in objects if self._is_kept(o)]
+        objs = [o for o in objects if self._is_kept(o) and believed(o)]
         if not objs or self.absent >= ABSENT_CYCLES:
             return None
         self.absent += 1

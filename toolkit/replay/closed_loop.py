@@ -37,6 +37,7 @@ from ..config import RunConfig
 from ..messages import Frame, StepResult, WorldObject
 from ..planning.controller import Command, Controller
 from ..planning.executive import VERIFY_KEEP_M, Executive, Motion, MotionStatus
+from ..planning.policy import BELIEVED_DETECTIONS, BELIEVED_EXISTENCE
 from ..progress import progress_bar
 from ..transforms import Transform
 from .compute import Clock, clock_for
@@ -52,8 +53,8 @@ TARGET_TOLERANCE_M = 0.5
 FIRST_COMMAND = "retrieve the ball inside the box"
 CONFIRM_TRIES = 3  # arrivals at a seen target that the frame does not show before the place is discounted
 CONFIRM_RADIUS_M = 0.5
-CONFIRM_EXISTENCE = 0.8  # the arm goes only for a target the map believes real this surely,
-CONFIRM_DETECTIONS = 3  # detected in at least this many frames (one strong false positive is not enough)
+CONFIRM_EXISTENCE = BELIEVED_EXISTENCE  # the arm goes only for a target the map believes real this surely,
+CONFIRM_DETECTIONS = BELIEVED_DETECTIONS  # detected in at least this many frames (planning.policy)
 VERIFY_BASELINE_M = 0.6  # the two confirming viewpoints at least this far apart
 VERIFY_HITS = 1  # frames at the second viewpoint that must confirm it (of CONFIRM_TRIES arrivals)
 LOOK_RAD = (0.0, 0.3, -0.3)
