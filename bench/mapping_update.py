@@ -14,7 +14,6 @@ Writes bench/results/mapping_update.json.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import platform

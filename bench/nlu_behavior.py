@@ -8,7 +8,6 @@ Run: .venv/bin/python -m bench.nlu_behavior [--quick]
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 import tempfile

@@ -13,7 +13,6 @@ load. Run: ``.venv/bin/python -m bench.perception_loop [--repeats N]``; writes
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import platform

@@ -12,7 +12,6 @@ of the per-seed ratios. Writes bench/results/pipeline_closed_loop.json.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
 from pathlib import Path

@@ -11,7 +11,6 @@ Writes bench/results/pipeline_replay.json.
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 
 from toolkit.atomic import write_json_atomic
@@ -46,7 +45,6 @@ def main(argv=None) -> int:
     rows = []
     for mode in args.modes:
         for hz in (3.0, 0.0):
-            t0 = time.perf_counter()
             run = replay(ds, RunConfig(mode=mode), perception_hz=hz, dataset_path=str(ds_path))
             c = run.entry["counts"]
             rows.append({"mode": mode, "perception_hz": hz, "frames": len(ds), "processed": c["frames_processed"],
