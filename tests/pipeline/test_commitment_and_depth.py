@@ -3,7 +3,6 @@ the policy keeps a target through score jitter, leaves it for a clearly better o
 depth points mark a low object the lidar misses, and the executive drives around it instead of into it."""
 
 import math
-from dataclasses import replace
 
 import numpy as np
 
@@ -79,55 +78,6 @@ def test_a_hypothesized_target_is_kept_through_particle_weight_swings_on_the_way
     choose_committed([cand("a", 4.0, 1.0, 0.06), cand("b", 6.0, -1.0, 0.05)], at_goal, goal_of, dist_from(at_goal), c2)
     best = choose_committed([cand("a", 4.0, 1.0, 0.025), cand("b", 6.0, -1.0, 0.06)], at_goal, goal_of, dist_from(at_goal), c2)
     assert c2.lapses == 1
-
-
-def test_a_kept_target_the_nearest_rank_hides_stays_while_its_object_is_in_the_map():
-    """The behavior model gives the nearest fitting object nearly all the probability: of two seen
-    targets only the nearer is a candidate, and which one flips as the robot crosses between them."""
-    from toolkit.planning.policy import ABSENT_CYCLES
-
-    a, b = cand("a", 4.0, 1.0, 1.0, predicted=False), cand("b", 4.0, -1.0, 1.0, predicted=False)
-    a = replace(a, target=replace(a.target, existence=0.95, detections=5))  # believed: the arm would go for it
-    objects = (a.target, b.target)
-    robot = (0.0, 0.5)
-    c = Commitment()
-    assert choose_committed([a], robot, goal_of, dist_from(robot), c, objects).behavior.target == "a"
-    robot = (0.0, -0.5)  # now "b" is the nearer: the candidates hold only it
-    for _ in range(ABSENT_CYCLES):
-        best = choose_committed([b], robot, goal_of, dist_from(robot), c, objects)
-        assert best.behavior.target == "a" and best.probability == 1.0 and c.switches == 0
-    # missing for longer than that: the language has let it go, and the commitment does too
-    assert choose_committed([b], robot, goal_of, dist_from(robot), c, objects).behavior.target == "b"
-    assert c.switches == 1
-    # without its object in the map there is nothing to keep
-    c2 = Commitment()
-    choose_committed([a], robot, goal_of, dist_from(robot), c2, objects)
-    assert choose_committed([b], robot, goal_of, dist_from(robot), c2, (b.target,)).behavior.target == "b"
-    # a challenger 1.5 times better still takes over from a kept target that is absent
-    c3 = Commitment()
-    choose_committed([replace(a, probability=0.3)], robot, goal_of, dist_from(robot), c3, objects)
-    assert choose_committed([b], robot, goal_of, dist_from(robot), c3, objects).behavior.target == "b"
-    # a doubtful detection (or a hypothesis) that drops out of the candidates is not held
-    for weak in (replace(a.target, existence=0.75), replace(a.target, detections=2), replace(a.target, is_predicted=True)):
-        c4 = Commitment()
-        choose_committed([replace(a, target=weak)], robot, goal_of, dist_from(robot), c4, (weak, b.target))
-        assert choose_committed([b], robot, goal_of, dist_from(robot), c4, (weak, b.target)).behavior.target == "b"
-
-
-def test_a_place_looked_at_for_one_class_does_not_discount_a_seen_object_of_another():
-    from toolkit.pipeline.policies import LOOKED_DISCOUNT, GoalPolicy
-
-    pol = GoalPolicy(OccupancyGrid((0.0, 0.0, 8.0, 8.0), 0.1))
-    ball = WorldObject("b", "ball", (4.0, 4.0, 0.1), is_predicted=True)
-    crackers = WorldObject("c", "crackers_box", (4.1, 4.0, 0.1))  # seen in the box
-    mug = WorldObject("m", "mug", (3.9, 4.0, 0.1), is_predicted=True)  # hypothesized there
-    cands = [Candidate(Behavior("retrieve", o.id, o.class_name, 1.0), 1.0, o, (0,)) for o in (ball, crackers, mug)]
-    pol.mark_looked((4.0, 4.0), (3.0, 4.0), "ball")  # the box was looked into for a ball
-    got = {c.target.class_name: c.probability for c in pol._discount_looked(cands)}
-    assert got == {"ball": LOOKED_DISCOUNT, "crackers_box": 1.0, "mug": LOOKED_DISCOUNT}
-    pol.mark_looked((4.0, 4.0), (3.0, 4.0), "crackers_box")  # looked at for its own class: doubted
-    got = {c.target.class_name: c.probability for c in pol._discount_looked(cands)}
-    assert got == {"ball": LOOKED_DISCOUNT**2, "crackers_box": LOOKED_DISCOUNT, "mug": LOOKED_DISCOUNT**2}
 
 
 def test_the_goal_next_to_a_kept_target_does_not_jump_sides():

@@ -31,7 +31,7 @@ class Pipe:
     def top_world(self):
         return self.world
 
-    def mark_looked(self, xy, viewpoint=None, class_name=None):
+    def mark_looked(self, xy, viewpoint=None):
         self.looked.append((tuple(xy), viewpoint))
 
 
@@ -135,9 +135,9 @@ class PolicyPipe(Pipe):
         self.world = WorldHypothesis((target, *others), 1.0)
         self.policy = GoalPolicy(OccupancyGrid((0.0, 0.0, 8.0, 8.0), 0.1))
 
-    def mark_looked(self, xy, viewpoint=None, class_name=None):
-        super().mark_looked(xy, viewpoint, class_name)
-        self.policy.mark_looked(xy, viewpoint, class_name)
+    def mark_looked(self, xy, viewpoint=None):
+        super().mark_looked(xy, viewpoint)
+        self.policy.mark_looked(xy, viewpoint)
 
     def look_from_another_side(self, xy, viewpoint):
         return self.policy.another_side(xy, viewpoint)

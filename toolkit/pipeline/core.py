@@ -319,15 +319,14 @@ class Pipeline:
         a false landmark the detectors made of it."""
         self.map.take(target.position[:2], target.class_name)
 
-    def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None,
-                    class_name: str | None = None) -> None:
+    def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None) -> None:
         """The executive looked at a target's place for a while without the map confirming (or refuting)
         it, or could not get to its goal: the policy discounts behaviors targeting that place from now on
         and avoids ``viewpoint`` for goals there (a safety net beside the map's own negative evidence, for
         places the camera cannot see into from where it stood, and for false detections); the map gives
         the place up (``SemanticMap.give_up``): its hypotheses and uncertain landmarks there are refuted
         and re-sampled elsewhere."""
-        self.policy.mark_looked(xy, viewpoint, class_name)
+        self.policy.mark_looked(xy, viewpoint)
         self.map.give_up(xy, LOOKED_RADIUS_M)
 
     def look_from_another_side(self, xy: tuple[float, float], viewpoint: tuple[float, float]) -> bool:

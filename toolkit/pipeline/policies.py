@@ -3,10 +3,7 @@
 ``GoalPolicy.choose``: beta* = argmax psi(d) P(beta) (``planning.policy``) over the behaviors of every
 world, d the path length to a reachable goal next to the target on the executive's obstacle mask
 (lidar grid, mapped objects, places it bumped into). Places the executive looked at without the
-map settling them are discounted (``mark_looked``): a hypothesized target there whatever was looked
-for (the camera has seen the place; re-analysis ran the new classes' detectors over its frames), a
-seen one only where its own class was looked for: a box looked into for a ball in one task is no
-reason to doubt the crackers box seen in it in the next.
+map settling them are discounted (``mark_looked``).
 """
 
 from __future__ import annotations
@@ -41,7 +38,7 @@ class GoalPolicy:
         self.grid = grid
         self.commitment = commitment  # keep the target while gaining on it (planning.policy); None: plain argmax
         self.view = view or ViewGeometry()
-        self.looked: list[tuple[float, float, str | None]] = []  # x, y, the class looked for (None: any)
+        self.looked: list[tuple[float, float]] = []
         self.bumps = bumps if bumps is not None else []  # places the executive bumped into something
         self.viewpoints: list[tuple[tuple[float, float], tuple[float, float]]] = []
 
@@ -92,16 +89,13 @@ class GoalPolicy:
             return steps * res if steps >= 0 else UNREACHABLE_FACTOR * math.dist(rxy, goal[:2])
 
         if self.commitment is not None:
-            return cands, choose_committed(cands, rxy, goal_of, distance, self.commitment,
-                                           top.objects if top is not None else ())
+            return cands, choose_committed(cands, rxy, goal_of, distance, self.commitment)
         return cands, choose(cands, rxy, goal_of, distance)
 
-    def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None,
-                    class_name: str | None = None) -> None:
-        """Behaviors targeting ``xy`` are discounted by ``LOOKED_DISCOUNT`` from now on (those of a seen
-        object only if it is of ``class_name``, or ``class_name`` is None), and goals there avoid
-        ``viewpoint``."""
-        self.looked.append((float(xy[0]), float(xy[1]), class_name))
+    def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None) -> None:
+        """Behaviors targeting ``xy`` are discounted by ``LOOKED_DISCOUNT`` from now on, and goals there
+        avoid ``viewpoint``."""
+        self.looked.append((float(xy[0]), float(xy[1])))
         self._avoid(xy, viewpoint)
 
     def another_side(self, xy: tuple[float, float], viewpoint: tuple[float, float]) -> bool:
@@ -129,9 +123,7 @@ class GoalPolicy:
             return cands
         out = []
         for c in cands:
-            n = sum(1 for x, y, cls in self.looked
-                    if (cls is None or cls == c.target.class_name or c.target.is_predicted)
-                    and math.dist((x, y), c.target.position[:2]) < LOOKED_RADIUS_M)
+            n = sum(1 for p in self.looked if math.dist(p, c.target.position[:2]) < LOOKED_RADIUS_M)
             if n:
                 c = replace(c, probability=c.probability * LOOKED_DISCOUNT**n)
             out.append(c)
@@ -148,8 +140,7 @@ class NullPolicy:
                top: WorldHypothesis | None) -> tuple[list[Candidate], Candidate | None]:
         return [], None
 
-    def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None,
-                    class_name: str | None = None) -> None:
+    def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None) -> None:
         return None
 
     def another_side(self, xy: tuple[float, float], viewpoint: tuple[float, float]) -> bool:

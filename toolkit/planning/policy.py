@@ -15,17 +15,6 @@ The chosen target is kept while the robot gains on it; a challenger takes over o
 fell below ``EVIDENCE_DROP`` of what it was when chosen (the map learned something), or the path to it
 grew ``HEADWAY_SLACK_M`` beyond the shortest it has been (the robot is not getting there).
 
-The behavior model ranks the objects that fit the words by their distance from the robot and gives
-the nearest nearly all of the probability, so of two crackers boxes in boxes only one is a candidate
-in a cycle, and which one changes as the robot crosses the line between them (a second look at a seen
-target from its other side crossed it). The kept target is therefore kept while it is absent from the
-candidates but its object is still in the top world, for up to ``ABSENT_CYCLES`` cycles running, with
-the probability it last had as a candidate; a challenger still needs ``SWITCH_MARGIN`` to take over.
-Only a seen object the map believes (existence at least ``BELIEVED_EXISTENCE`` from at least
-``BELIEVED_DETECTIONS`` frames, what the arm needs) is held so: a hypothesis or a doubtful detection
-that drops out of the candidates has lost what little held it (outdoor-far 1 AP, held at 0.75 from
-three frames, lost its second task).
-
 While the robot is still on its way (the path to the kept goal longer than ``TRAVEL_M``) a hypothesized
 target lapses on evidence only below ``EVIDENCE_DROP_PREDICTED``: its probability is the weight of the
 one or few particles that drew it (about 1/N each where every particle drew its own new box in an open
@@ -53,14 +42,6 @@ EVIDENCE_DROP_PREDICTED = 0.2  # a hypothesized target's while the robot travels
 TRAVEL_M = 2.0  # path metres to the kept goal beyond which the robot is still travelling
 HEADWAY_SLACK_M = 1.0
 KEEP_RADIUS_M = 1.0  # the kept target is the candidate of its type and class this near (hypotheses move)
-ABSENT_CYCLES = 8  # cycles running the kept target may be missing from the candidates (module docstring)
-BELIEVED_EXISTENCE = 0.8  # a seen object the map believes real: the arm goes only for one
-BELIEVED_DETECTIONS = 3  # detected in at least this many frames (one strong false positive is not enough)
-
-
-def believed(o: WorldObject) -> bool:
-    """A seen object the map believes real (``BELIEVED_EXISTENCE``, ``BELIEVED_DETECTIONS``)."""
-    return not o.is_predicted and o.existence >= BELIEVED_EXISTENCE and o.detections >= BELIEVED_DETECTIONS
 
 
 def psi(distance_m: float) -> float:
@@ -141,31 +122,13 @@ class Commitment:
     goal: tuple[float, float] | None = None  # the kept target's last goal (goals.goal_near keeps it)
     switches: int = 0  # times a different target was taken up while one was kept
     lapses: int = 0  # times the commitment lapsed
-    last_probability: float = 0.0  # its probability the last time it was a candidate
-    absent: int = 0  # cycles running it has been missing from the candidates
 
-    def _is_kept(self, o: WorldObject) -> bool:
-        return (o.class_name == self.class_name and o.is_predicted == self.predicted
-                and math.dist(o.position[:2], self.xy) < KEEP_RADIUS_M)
-
-    def find(self, candidates: Sequence[Candidate], objects: Sequence[WorldObject] = ()) -> Candidate | None:
-        """The kept target among ``candidates``; missing there, its object among ``objects`` (the top
-        world's) as a candidate of the probability it last had, for ``ABSENT_CYCLES`` cycles running."""
+    def find(self, candidates: Sequence[Candidate]) -> Candidate | None:
         if self.behavior_type is None:
             return None
-        near = [c for c in candidates if c.behavior.type == self.behavior_type and self._is_kept(c.target)]
-        if near:
-            self.absent = 0
-            kept = min(near, key=lambda c: math.dist(c.target.position[:2], self.xy))
-            self.last_probability = kept.probability
-            return kept
-        objs = [o for o in objects if self._is_kept(o) and believed(o)]
-        if not objs or self.absent >= ABSENT_CYCLES:
-            return None
-        self.absent += 1
-        o = min(objs, key=lambda o: math.dist(o.position[:2], self.xy))
-        b = Behavior(self.behavior_type, o.id, o.class_name, self.last_probability, None, o.is_predicted)
-        return Candidate(b, self.last_probability, o, ())
+        near = [c for c in candidates if c.behavior.type == self.behavior_type and c.target.class_name == self.class_name
+                and c.target.is_predicted == self.predicted and math.dist(c.target.position[:2], self.xy) < KEEP_RADIUS_M]
+        return min(near, key=lambda c: math.dist(c.target.position[:2], self.xy)) if near else None
 
     def goal_for(self, target: WorldObject) -> tuple[float, float] | None:
         """The goal to keep for ``target`` when it is the kept target."""
@@ -189,7 +152,6 @@ class Commitment:
         if not same:
             self.switches += int(self.behavior_type is not None)
             self.probability, self.best_distance_m = chosen.probability, distance_m
-            self.last_probability, self.absent = chosen.probability, 0
         self.behavior_type, self.class_name, self.predicted = chosen.behavior.type, o.class_name, o.is_predicted
         self.xy = (float(o.position[0]), float(o.position[1]))
         g = chosen.behavior.goal
@@ -199,13 +161,11 @@ class Commitment:
 
 def choose_committed(candidates: Sequence[Candidate], robot_xy: tuple[float, float],
                      goal_of: Callable[[WorldObject], tuple[float, float, float]],
-                     distance: Callable[[tuple[float, float, float]], float], commitment: Commitment,
-                     objects: Sequence[WorldObject] = ()) -> Candidate | None:
+                     distance: Callable[[tuple[float, float, float]], float], commitment: Commitment) -> Candidate | None:
     """``choose`` with ``commitment``: the kept target stays unless a challenger beats it by
-    ``SWITCH_MARGIN`` or the commitment has lapsed; ``commitment`` is updated with the choice.
-    ``objects`` (the top world's) hold the kept target while the candidates miss it (``Commitment.find``)."""
+    ``SWITCH_MARGIN`` or the commitment has lapsed; ``commitment`` is updated with the choice."""
     best = choose(candidates, robot_xy, goal_of, distance)
-    kept = commitment.find(candidates, objects)
+    kept = commitment.find(candidates)
     if best is None or kept is None:
         commitment.take(best, distance(best.behavior.goal) if best is not None and best.behavior.goal else math.inf)
         return best

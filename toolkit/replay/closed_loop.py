@@ -37,7 +37,6 @@ from ..config import RunConfig
 from ..messages import Frame, StepResult, WorldObject
 from ..planning.controller import Command, Controller
 from ..planning.executive import VERIFY_KEEP_M, Executive, Motion, MotionStatus
-from ..planning.policy import BELIEVED_DETECTIONS, BELIEVED_EXISTENCE
 from ..progress import progress_bar
 from ..transforms import Transform
 from .compute import Clock, clock_for
@@ -53,8 +52,8 @@ TARGET_TOLERANCE_M = 0.5
 FIRST_COMMAND = "retrieve the ball inside the box"
 CONFIRM_TRIES = 3  # arrivals at a seen target that the frame does not show before the place is discounted
 CONFIRM_RADIUS_M = 0.5
-CONFIRM_EXISTENCE = BELIEVED_EXISTENCE  # the arm goes only for a target the map believes real this surely,
-CONFIRM_DETECTIONS = BELIEVED_DETECTIONS  # detected in at least this many frames (planning.policy)
+CONFIRM_EXISTENCE = 0.8  # the arm goes only for a target the map believes real this surely,
+CONFIRM_DETECTIONS = 3  # detected in at least this many frames (one strong false positive is not enough)
 VERIFY_BASELINE_M = 0.6  # the two confirming viewpoints at least this far apart
 VERIFY_HITS = 1  # frames at the second viewpoint that must confirm it (of CONFIRM_TRIES arrivals)
 LOOK_RAD = (0.0, 0.3, -0.3)
@@ -236,7 +235,7 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
     if arrived:
         unconfirmed += 1
         if unconfirmed >= CONFIRM_TRIES and pipe.best is not None:
-            pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2], pipe.best.target.class_name)
+            pipe.mark_looked(pipe.best.target.position[:2], robot.translation[:2])
             ex.verification = None  # a place given up is not being verified any more
             unconfirmed = 0
             t = pipe.best.target
@@ -258,7 +257,7 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
                     and pipe.look_from_another_side(t.position[:2], (float(vp[0]), float(vp[1])))):
                 warnings.append(f"looked at {where}: not seen from ({vp[0]:.1f}, {vp[1]:.1f}), looking from another side")
             else:
-                pipe.mark_looked(t.position[:2], vp, t.class_name)
+                pipe.mark_looked(t.position[:2], vp)
                 warnings.append(f"looked at {where}: not there")
         ex.reset_target()
     return TaskStep(motion, unconfirmed, False, tuple(warnings))
