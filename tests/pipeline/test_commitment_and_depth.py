@@ -12,7 +12,7 @@ from toolkit.planning.depth import depth_points
 from toolkit.planning.executive import Executive, MotionStatus
 from toolkit.planning.goals import goal_near
 from toolkit.planning.grid import OccupancyGrid
-from toolkit.planning.policy import Candidate, Commitment, choose, choose_committed
+from toolkit.planning.policy import HOLD_CYCLES, Candidate, Commitment, choose, choose_committed
 from toolkit.sim.camera import camera_pose_from_base
 from toolkit.sim.simulator import Simulator
 from toolkit.sim.world import parse_world_text
@@ -58,6 +58,28 @@ def test_a_clearly_better_target_takes_over_and_lost_evidence_releases_the_commi
     # the challenger is not 1.5 times better
     best = choose_committed([cand("a", 4.0, 1.0, 0.2, **seen), cand("b", 4.0, -1.0, 0.25, **seen)], robot, goal_of, dist_from(robot), c2)
     assert best.behavior.target == "b" and c2.lapses == 1
+
+
+def test_a_target_being_verified_is_held_against_a_better_challenger_and_while_the_candidates_miss_it():
+    robot = (0.0, 0.0)
+    seen = dict(predicted=False)
+    free, held = Commitment(), Commitment()
+    for c in (free, held):
+        choose_committed([cand("a", 4.0, 1.0, 0.5, **seen)], robot, goal_of, dist_from(robot), c)
+    held.hold = ("ball", 4.0, 1.0)  # the executive verifies the seen ball at (4, 1)
+    challenger = [cand("a", 4.0, 1.0, 0.5, **seen), cand("b", 4.0, -1.0, 0.95)]  # scores 1.9x the kept one
+    assert choose_committed(challenger, robot, goal_of, dist_from(robot), free).behavior.target == "b"
+    assert choose_committed(challenger, robot, goal_of, dist_from(robot), held).behavior.target == "a"
+    # the nearest-first ranking hides the kept ball from the candidates: the top world still has it
+    top = [WorldObject("a", "ball", (4.0, 1.0, 0.3), existence=0.95, detections=5), challenger[1].target]
+    picks = [choose_committed([challenger[1]], robot, goal_of, dist_from(robot), held, top).behavior.target
+             for _ in range(HOLD_CYCLES + 1)]
+    assert picks == ["a"] * HOLD_CYCLES + ["b"]  # held for HOLD_CYCLES cycles running, then let go
+    assert held.absent == 0 and held.switches == 1
+    # not being verified: a target missing from the candidates is not kept
+    c = Commitment()
+    choose_committed([cand("a", 4.0, 1.0, 0.5, **seen)], robot, goal_of, dist_from(robot), c)
+    assert choose_committed([challenger[1]], robot, goal_of, dist_from(robot), c, top).behavior.target == "b"
 
 
 def test_a_hypothesized_target_is_kept_through_particle_weight_swings_on_the_way_and_left_once_refuted():

@@ -20,13 +20,18 @@ BALL = WorldObject("o1", "ball", (4.0, 4.0, 0.08), size=(0.15, 0.15, 0.15), exis
 
 
 class Pipe:
-    """What ``task_step`` needs of the pipeline: the chosen candidate, the top world, ``mark_looked``."""
+    """What ``task_step`` needs of the pipeline: the chosen candidate, the top world, ``mark_looked``,
+    ``verifying`` (the target being verified, as the pipeline was last told it)."""
 
     def __init__(self, target: WorldObject) -> None:
         b = Behavior("retrieve", target.id, target.class_name, 0.9, (2.5, 4.0, 0.0))
         self.best = Candidate(b, 0.9, target, (0,), 0.9)
         self.world = WorldHypothesis((target,), 1.0)
         self.looked: list[tuple] = []
+        self.verified: tuple | None = None
+
+    def verifying(self, class_name, xy=None):
+        self.verified = (class_name, tuple(xy)) if class_name is not None else None
 
     def top_world(self):
         return self.world
@@ -58,6 +63,7 @@ def test_the_arm_waits_for_a_second_viewpoint_and_goes_when_it_confirms():
     motion, ts = step(pipe, ex, at_first, seen=True)
     assert motion.status is MotionStatus.ARRIVED and not ts.arm
     assert ts.motion.status is MotionStatus.CONFIRMING and ex.verification is not None
+    assert pipe.verified == ("ball", (4.0, 4.0))  # the policy holds the ball while it is verified
     goal = ex.verification.goal
     assert goal is not None and math.dist(goal[:2], (2.5, 4.0)) >= cl.VERIFY_BASELINE_M
     assert abs(math.dist(goal[:2], (4.0, 4.0)) - 1.5) < 1e-6
@@ -68,7 +74,7 @@ def test_the_arm_waits_for_a_second_viewpoint_and_goes_when_it_confirms():
     ex._last = None  # teleported there: no stall
     motion, ts = step(pipe, ex, there, seen=True)
     assert motion.status is MotionStatus.ARRIVED and ts.arm
-    assert ex.verification is None and pipe.looked == []
+    assert ex.verification is None and pipe.looked == [] and pipe.verified is None
 
 
 def test_a_target_the_second_viewpoint_does_not_show_is_given_up():
@@ -84,7 +90,7 @@ def test_a_target_the_second_viewpoint_does_not_show_is_given_up():
         assert not ts.arm
         unconfirmed = ts.unconfirmed
     assert len(pipe.looked) == 1 and math.dist(pipe.looked[0][0], (4.0, 4.0)) < 1e-9  # the place is given up
-    assert ex.verification is None
+    assert ex.verification is None and pipe.verified is None
     assert any("not confirmed" in w for w in ts.warnings)
 
 

@@ -89,7 +89,8 @@ class GoalPolicy:
             return steps * res if steps >= 0 else UNREACHABLE_FACTOR * math.dist(rxy, goal[:2])
 
         if self.commitment is not None:
-            return cands, choose_committed(cands, rxy, goal_of, distance, self.commitment)
+            return cands, choose_committed(cands, rxy, goal_of, distance, self.commitment,
+                                           top.objects if top is not None else ())
         return cands, choose(cands, rxy, goal_of, distance)
 
     def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None) -> None:
@@ -97,6 +98,12 @@ class GoalPolicy:
         avoid ``viewpoint``."""
         self.looked.append((float(xy[0]), float(xy[1])))
         self._avoid(xy, viewpoint)
+
+    def verifying(self, target: tuple[str, float, float] | None) -> None:
+        """The executive verifies the seen target of this class at this place (None: nothing): the
+        commitment holds it meanwhile (``planning.policy.Commitment.hold``)."""
+        if self.commitment is not None:
+            self.commitment.hold = target
 
     def another_side(self, xy: tuple[float, float], viewpoint: tuple[float, float]) -> bool:
         """The robot looked at ``xy`` from ``viewpoint`` and saw nothing there. When no viewpoint was tried
@@ -141,6 +148,9 @@ class NullPolicy:
         return [], None
 
     def mark_looked(self, xy: tuple[float, float], viewpoint: tuple[float, float] | None = None) -> None:
+        return None
+
+    def verifying(self, target: tuple[str, float, float] | None) -> None:
         return None
 
     def another_side(self, xy: tuple[float, float], viewpoint: tuple[float, float]) -> bool:

@@ -15,6 +15,13 @@ The chosen target is kept while the robot gains on it; a challenger takes over o
 fell below ``EVIDENCE_DROP`` of what it was when chosen (the map learned something), or the path to it
 grew ``HEADWAY_SLACK_M`` beyond the shortest it has been (the robot is not getting there).
 
+While the executive verifies a seen target it confirmed (the second look, from another viewpoint,
+before the arm goes) the policy holds that target (``Commitment.hold``): no challenger's margin takes
+over, and it stays the choice while the behavior model's nearest-first ranking hides it from the
+candidates (of two objects that fit the words only the nearer is a candidate, and the way to the
+second viewpoint can cross the line between them), up to ``HOLD_CYCLES`` cycles running; a lapse on
+evidence still ends it.
+
 While the robot is still on its way (the path to the kept goal longer than ``TRAVEL_M``) a hypothesized
 target lapses on evidence only below ``EVIDENCE_DROP_PREDICTED``: its probability is the weight of the
 one or few particles that drew it (about 1/N each where every particle drew its own new box in an open
@@ -42,6 +49,7 @@ EVIDENCE_DROP_PREDICTED = 0.2  # a hypothesized target's while the robot travels
 TRAVEL_M = 2.0  # path metres to the kept goal beyond which the robot is still travelling
 HEADWAY_SLACK_M = 1.0
 KEEP_RADIUS_M = 1.0  # the kept target is the candidate of its type and class this near (hypotheses move)
+HOLD_CYCLES = 8  # cycles running a held target may be missing from the candidates (module docstring)
 
 
 def psi(distance_m: float) -> float:
@@ -122,13 +130,38 @@ class Commitment:
     goal: tuple[float, float] | None = None  # the kept target's last goal (goals.goal_near keeps it)
     switches: int = 0  # times a different target was taken up while one was kept
     lapses: int = 0  # times the commitment lapsed
+    hold: tuple[str, float, float] | None = None  # class, x, y of a target being verified (module docstring)
+    last_probability: float = 0.0  # the kept target's probability the last time it was a candidate
+    absent: int = 0  # cycles running the held target has been missing from the candidates
 
-    def find(self, candidates: Sequence[Candidate]) -> Candidate | None:
+    def _is_kept(self, o: WorldObject) -> bool:
+        return (o.class_name == self.class_name and o.is_predicted == self.predicted
+                and math.dist(o.position[:2], self.xy) < KEEP_RADIUS_M)
+
+    def holding(self) -> bool:
+        """The kept target is the one being verified."""
+        h = self.hold
+        return (h is not None and self.behavior_type is not None and not self.predicted
+                and self.class_name == h[0] and math.dist(self.xy, h[1:]) < KEEP_RADIUS_M)
+
+    def find(self, candidates: Sequence[Candidate], objects: Sequence[WorldObject] = ()) -> Candidate | None:
+        """The kept target among ``candidates``; while it is held and missing there, its object among
+        ``objects`` (the top world's) at the probability it last had, for ``HOLD_CYCLES`` cycles running."""
         if self.behavior_type is None:
             return None
-        near = [c for c in candidates if c.behavior.type == self.behavior_type and c.target.class_name == self.class_name
-                and c.target.is_predicted == self.predicted and math.dist(c.target.position[:2], self.xy) < KEEP_RADIUS_M]
-        return min(near, key=lambda c: math.dist(c.target.position[:2], self.xy)) if near else None
+        near = [c for c in candidates if c.behavior.type == self.behavior_type and self._is_kept(c.target)]
+        if near:
+            self.absent = 0
+            kept = min(near, key=lambda c: math.dist(c.target.position[:2], self.xy))
+            self.last_probability = kept.probability
+            return kept
+        objs = [o for o in objects if self._is_kept(o)]
+        if not self.holding() or not objs or self.absent >= HOLD_CYCLES:
+            return None
+        self.absent += 1
+        o = min(objs, key=lambda o: math.dist(o.position[:2], self.xy))
+        b = Behavior(self.behavior_type, o.id, o.class_name, self.last_probability, None, o.is_predicted)
+        return Candidate(b, self.last_probability, o, ())
 
     def goal_for(self, target: WorldObject) -> tuple[float, float] | None:
         """The goal to keep for ``target`` when it is the kept target."""
@@ -152,6 +185,7 @@ class Commitment:
         if not same:
             self.switches += int(self.behavior_type is not None)
             self.probability, self.best_distance_m = chosen.probability, distance_m
+            self.last_probability, self.absent = chosen.probability, 0
         self.behavior_type, self.class_name, self.predicted = chosen.behavior.type, o.class_name, o.is_predicted
         self.xy = (float(o.position[0]), float(o.position[1]))
         g = chosen.behavior.goal
@@ -161,11 +195,13 @@ class Commitment:
 
 def choose_committed(candidates: Sequence[Candidate], robot_xy: tuple[float, float],
                      goal_of: Callable[[WorldObject], tuple[float, float, float]],
-                     distance: Callable[[tuple[float, float, float]], float], commitment: Commitment) -> Candidate | None:
+                     distance: Callable[[tuple[float, float, float]], float], commitment: Commitment,
+                     objects: Sequence[WorldObject] = ()) -> Candidate | None:
     """``choose`` with ``commitment``: the kept target stays unless a challenger beats it by
-    ``SWITCH_MARGIN`` or the commitment has lapsed; ``commitment`` is updated with the choice."""
+    ``SWITCH_MARGIN`` (never while it is held) or the commitment has lapsed; ``commitment`` is updated
+    with the choice. ``objects`` (the top world's) keep a held target missing from the candidates."""
     best = choose(candidates, robot_xy, goal_of, distance)
-    kept = commitment.find(candidates)
+    kept = commitment.find(candidates, objects)
     if best is None or kept is None:
         commitment.take(best, distance(best.behavior.goal) if best is not None and best.behavior.goal else math.inf)
         return best
@@ -180,7 +216,7 @@ def choose_committed(candidates: Sequence[Candidate], robot_xy: tuple[float, flo
         commitment.lapses += 1
         commitment.behavior_type = None  # a fresh commitment to whatever wins now, even the same target
         pick = best
-    elif best.score > SWITCH_MARGIN * kept_best.score:
+    elif best.score > SWITCH_MARGIN * kept_best.score and not commitment.holding():
         pick = best
     else:
         pick = kept_best

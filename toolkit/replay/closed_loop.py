@@ -197,7 +197,16 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
     """The task rules after a step, shared by the closed loop and the live node: at the goal of a seen
     target the arm goes only when this frame confirms it, else the robot looks again and after
     ``CONFIRM_TRIES`` the place is discounted; a hypothesized target looked at for ``MAX_LOOKS`` cycles,
-    or a blocked goal, is given up (its place discounted)."""
+    or a blocked goal, is given up (its place discounted). The pipeline is told what is being verified,
+    so its policy holds that target until the second look is done (``Pipeline.verifying``)."""
+    ts = _task_rules(pipe, ex, res, frame, robot, motion, unconfirmed)
+    v = None if ts.arm else ex.verification
+    pipe.verifying(v.class_name if v is not None else None, v.target_xy if v is not None else None)
+    return ts
+
+
+def _task_rules(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transform, motion: Motion,
+                unconfirmed: int) -> TaskStep:
     arrived = motion.status is MotionStatus.ARRIVED and res.behavior is not None
     warnings: list[str] = []
     if arrived and _confirmed(res, frame, robot, pipe.best):
