@@ -239,8 +239,13 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     write_bytes_atomic(path, text.encode("utf-8"))
 
 
+def json_text(obj, *, indent: int = 2) -> str:
+    """The text ``write_json_atomic`` writes for ``obj``."""
+    return json.dumps(obj, indent=indent, sort_keys=False) + "\n"
+
+
 def write_json_atomic(path: str | os.PathLike, obj, *, indent: int = 2) -> None:
-    write_text_atomic(path, json.dumps(obj, indent=indent, sort_keys=False) + "\n")
+    write_text_atomic(path, json_text(obj, indent=indent))
 
 
 _WRITE_ERRNOS = {errno.ENOSPC, errno.EROFS, errno.EDQUOT, errno.EFBIG, errno.EACCES, errno.EPERM, errno.EISDIR, errno.ENOTDIR}

@@ -30,8 +30,8 @@ class Pipe:
         self.looked: list[tuple] = []
         self.verified: tuple | None = None
 
-    def verifying(self, class_name, xy=None):
-        self.verified = (class_name, tuple(xy)) if class_name is not None else None
+    def verifying(self, target):
+        self.verified = (target[0], tuple(target[1:])) if target is not None else None
 
     def top_world(self):
         return self.world

@@ -13,7 +13,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Iterable
 
-from ..atomic import write_text_atomic
+from ..atomic import json_text, write_text_atomic
 from ..errors import CorpusError
 from ..messages import WorldHypothesis, WorldObject
 from ..transforms import Transform
@@ -184,7 +184,7 @@ def write_corpus_files(out_dir: str | Path, files: dict[str, str], *, command: s
 def save_corpus(entries: Iterable[Entry], out_dir: str | Path, *, command: str = "aptk corpus",
                 force: bool = False, owned: Iterable[str] = ()) -> int:
     """Each entry as ``ID.json`` in ``out_dir`` (``write_corpus_files``)."""
-    files = {f"{e.id}.json": json.dumps(e.to_json(), indent=2) + "\n" for e in entries}
+    files = {f"{e.id}.json": json_text(e.to_json()) for e in entries}
     return write_corpus_files(out_dir, files, command=command, force=force, owned=owned)
 
 

@@ -329,10 +329,10 @@ class Pipeline:
         self.policy.mark_looked(xy, viewpoint)
         self.map.give_up(xy, LOOKED_RADIUS_M)
 
-    def verifying(self, class_name: str | None, xy: tuple[float, float] | None = None) -> None:
-        """The executive is verifying the seen ``class_name`` target at ``xy`` (a second look before the
-        arm goes; None: nothing is being verified): the policy holds that target meanwhile."""
-        self.policy.verifying((class_name, float(xy[0]), float(xy[1])) if class_name is not None and xy is not None else None)
+    def verifying(self, target: tuple[str, float, float] | None) -> None:
+        """The executive is verifying the seen target of this class at this place (a second look before
+        the arm goes; None: nothing is being verified): the policy holds that target meanwhile."""
+        self.policy.verifying(target)
 
     def look_from_another_side(self, xy: tuple[float, float], viewpoint: tuple[float, float]) -> bool:
         """The executive looked at a hypothesized target's place from ``viewpoint`` without the map

@@ -200,8 +200,8 @@ def task_step(pipe, ex: Executive, res: StepResult, frame: Frame, robot: Transfo
     or a blocked goal, is given up (its place discounted). The pipeline is told what is being verified,
     so its policy holds that target until the second look is done (``Pipeline.verifying``)."""
     ts = _task_rules(pipe, ex, res, frame, robot, motion, unconfirmed)
-    v = None if ts.arm else ex.verification
-    pipe.verifying(v.class_name if v is not None else None, v.target_xy if v is not None else None)
+    v = ex.verification  # cleared whenever the arm goes or the place is given up
+    pipe.verifying((v.class_name, *v.target_xy) if v is not None else None)
     return ts
 
 
