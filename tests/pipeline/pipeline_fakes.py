@@ -66,6 +66,9 @@ class FakeBank:
     def size_evidence(self, det, log_ratio):
         return 0.0
 
+    def accepts(self, det, depth, k, camera):
+        return True
+
     def detection_probability(self, names):
         return {n: 0.7 for n in names}
 

@@ -109,3 +109,16 @@ def test_the_redraw_setting_is_checked_and_a_file_may_give_it_as_a_switch():
     assert RunConfig(redraw_unexplored="auto").for_environment("outdoor").redraw_unexplored == "on"
     with pytest.raises(ConfigError, match="redraw_unexplored must be one of"):
         RunConfig(redraw_unexplored="sometimes")
+
+
+def test_the_default_lifter_asks_the_banks_depth_check():
+    from toolkit.perception.lift import Lifter
+
+    class Checking(FakeBank):
+        def accepts(self, det, depth, k, camera):
+            return False
+
+    bank = Checking()
+    p = Pipeline(RunConfig(mode="ap", particles=2), (-2.0, -2.0, 10.0, 10.0), grounder=FakeGrounder(), bank=bank,
+                 semantic_map=FakeMap())
+    assert isinstance(p.lifter, Lifter) and p.lifter.verify == bank.accepts

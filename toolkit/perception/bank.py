@@ -28,6 +28,7 @@ from ..classes import BY_NAME
 from ..errors import PerceptionError
 from ..messages import Detection
 from .detector import Detector, TinyDetector
+from .verify import Verifier
 from .yolo import YoloV8Detector
 from ..resources import DETECTORS_DIR
 
@@ -43,7 +44,7 @@ class Runtime:
 
 class DetectorBank:
     def __init__(self, detectors: Sequence[Detector], runtime: Runtime = Runtime(), path: Path | None = None,
-                 raw: dict | None = None) -> None:
+                 raw: dict | None = None, verifier: Verifier | None = None) -> None:
         names = [d.name for d in detectors]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
@@ -53,6 +54,7 @@ class DetectorBank:
         self.runtime = runtime
         self.path = path
         self.raw = raw or {}
+        self.verifier = verifier  # the depth check (verify.py); None: every detection goes on to the map
         self._pool: ThreadPoolExecutor | None = None
         self.set_runtime(runtime)
 
@@ -87,7 +89,8 @@ class DetectorBank:
         if not isinstance(entries, list) or not entries:
             raise PerceptionError(f"{where}: 'detectors' must be a non-empty list")
         dets = [_make_detector(e, i, path.parent, where) for i, e in enumerate(entries)]
-        return DetectorBank(dets, runtime, path, d)
+        verifier = Verifier.from_json(d["verifier"], f"{where}: verifier") if d.get("verifier") is not None else None
+        return DetectorBank(dets, runtime, path, d, verifier)
 
     def save(self, path: str | Path | None = None) -> Path:
         """Write the bank back (costs and runtime as they are now), keeping each entry's other fields."""
@@ -110,6 +113,10 @@ class DetectorBank:
                 e["calibration"] = {c: v.to_json() for c, v in cal.items()}
             entries.append(e)
         d["detectors"] = entries
+        if self.verifier is not None:
+            d["verifier"] = self.verifier.to_json()
+        else:
+            d.pop("verifier", None)
         write_text_atomic(path, yaml.safe_dump(d, sort_keys=False, width=120))
         return path
 
@@ -153,6 +160,11 @@ class DetectorBank:
         d = self.by_name.get(det.detector)
         cal = getattr(d, "calibration", {}).get(det.class_name) if d is not None else None
         return cal.size_evidence(log_ratio) if cal is not None else 0.0
+
+    def accepts(self, det: Detection, depth: np.ndarray, k, camera: np.ndarray) -> bool:
+        """Whether the depth check keeps ``det`` (``camera``: the 4x4 map <- optical-frame matrix); always
+        without a verifier."""
+        return self.verifier is None or self.verifier.accepts(det, depth, k, camera)
 
     def detection_probability(self, names: Sequence[str]) -> dict[str, float]:
         """Per class the named detectors cover, how likely at least one of them finds a visible object of it:

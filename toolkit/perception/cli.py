@@ -50,6 +50,17 @@ def register(sub) -> None:
     e.add_argument("--quiet", action="store_true")
     e.set_defaults(func=_eval)
 
+    v = ps.add_parser("fit-verifier", help="fit the bank's depth check on the calibration sets' detections and write "
+                                           "it into bank.yaml (the pipeline's lifter then drops what it rejects)")
+    v.add_argument("--bank", type=Path, help="bank.yaml (default: models/detectors/bank.yaml)")
+    v.add_argument("--keep", type=float, default=None, metavar="SHARE",
+                   help="share of each class's true detections on the calibration sets its threshold keeps (default 0.95)")
+    v.add_argument("--remove", action="store_true", help="take the depth check out of the bank instead")
+    v.add_argument("--smoke", action="store_true", help="fit on the tiny smoke sets (checks the command, not a model to keep)")
+    v.add_argument("--json", action="store_true", help="print what was fitted as one JSON object")
+    v.add_argument("--quiet", action="store_true")
+    v.set_defaults(func=_fit_verifier)
+
     f = ps.add_parser("profile", help="measure detector costs and the thread setting; write them into bank.yaml")
     f.add_argument("--bank", type=Path)
     f.add_argument("--frames", type=int, default=20, help="held-out frames to time on")
@@ -135,6 +146,41 @@ def _eval(args) -> int:
     return 0
 
 
+def _fit_verifier(args) -> int:
+    from . import data as D
+    from .bank import DetectorBank
+    from .report import fit_depth_check
+    from .verify import KEEP
+    from ..errors import PerceptionError
+
+    keep = KEEP if args.keep is None else args.keep
+    if not 0.0 < keep <= 1.0:
+        raise PerceptionError(f"--keep must be a share in (0, 1], got {keep}")
+    if args.remove and args.keep is not None:
+        raise PerceptionError("--remove takes no --keep")
+    bank = DetectorBank.load(args.bank)
+    quiet = args.quiet or args.json
+    if args.remove:
+        bank.verifier = None
+        path = bank.save()
+        print(json.dumps({"bank": str(path), "depth_check": False}) if args.json else f"depth check removed from {path}")
+        return 0
+    calib = D.build(D.SMOKE_CALIB if args.smoke else D.CALIB, quiet=quiet)
+    calib_default = D.build(D.SMOKE_CALIB_DEFAULT if args.smoke else D.CALIB_DEFAULT, quiet=quiet)
+    out = fit_depth_check(bank, [calib, calib_default], calib_default, keep=keep, quiet=quiet)
+    out["bank"] = str(bank.save())
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"depth check fitted on {out['detections']} detections of "
+              + ", ".join(f"{d['name']} ({d['images']} images)" for d in out["data"])
+              + f", keeping {keep:.2f} of each class's true detections there; written to {out['bank']}")
+        print(f"{'class':14s} {'threshold':>9s} {'true kept':>12s} {'false kept':>14s}")
+        for c, v in out["classes"].items():
+            print(f"{c:14s} {v['threshold']:9.3f} {v['matched_kept']:5d} / {v['matched']:<5d} {v['false_kept']:6d} / {v['false']:<6d}")
+    return 0
+
+
 def _profile(args) -> int:
     import numpy as np
 
@@ -201,7 +247,7 @@ def _detect(args) -> int:
     if frame is not None:
         from .lift import Lifter
 
-        obs = Lifter(size_evidence=bank.size_evidence).lift(frame, dets)
+        obs = Lifter(size_evidence=bank.size_evidence, verify=bank.accepts).lift(frame, dets)
     if args.json:
         print(json.dumps({
             "detectors": names, "uncovered": uncovered,

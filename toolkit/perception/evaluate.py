@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..classes import CLASS_NAMES
+from ..errors import PerceptionError
 from ..messages import Detection, Frame
 from ..transforms import Transform
 from .boxes import iou
@@ -168,11 +169,22 @@ def raw_detections(det, data, advance=lambda n: None) -> list[list[tuple[int, fl
 _RAW_MEMO: dict[Path, list] = {}  # this process's raw outputs, by cache file
 
 
+def camera_matrix(data, i: int) -> np.ndarray:
+    """Image ``i``'s map <- optical-frame matrix (sets that keep their poses)."""
+    return Transform.from_pose7(data.poses[i, 0]).matrix()
+
+
+def checked(raw: list, det, verifier, depth: np.ndarray, k, camera: np.ndarray) -> list:
+    """The raw outputs ``(class index, score, box)`` of ``det`` that ``verifier``'s depth check keeps."""
+    return [(j, s, b) for j, s, b in raw if verifier.accepts(Detection(det.classes[j], b, s, det.name), depth, k, camera)]
+
+
 def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool = False,
-                thresholds: dict[str, float] | None = None, sizes: bool = True) -> dict:
+                thresholds: dict[str, float] | None = None, sizes: bool = True, verifier=None) -> dict:
     """Per-class AP50 / recall / precision / count on a rendered set for each tiny detector of the bank,
     at each detector's operating threshold (or ``thresholds[name]``); ``sizes`` False skips the width
-    model of the calibration."""
+    model of the calibration. With ``verifier`` (verify.Verifier; the set must keep depth and poses) only
+    the detections its depth check keeps are scored, as the pipeline's lifter keeps them."""
     from ..progress import progress_bar
     from ..sim.camera import default_intrinsics
     from .detector import TinyDetector
@@ -180,7 +192,9 @@ def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool =
 
     lab = data.labels
     names = detectors or [d.name for d in bank.detectors if isinstance(d, TinyDetector)]
-    depth = data.depth if sizes else None  # with depth, the calibration learns the classes' widths too
+    if verifier is not None and (data.depth is None or data.poses is None):
+        raise PerceptionError(f"{data.path}: the depth check needs a set with depth and camera poses")
+    depth = data.depth if sizes or verifier is not None else None  # with depth, the calibration learns the classes' widths too
     intr = default_intrinsics(data.images.shape[2], data.images.shape[1]) if depth is not None else None
     out: dict = {}
     with progress_bar("evaluate", len(names) * len(data), quiet=quiet, unit="img") as advance:
@@ -196,6 +210,10 @@ def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool =
                 rows = data.rows(i)
                 others.append([(CLASS_NAMES[int(lab["cls"][r])], tuple(lab["box"][r])) for r in rows])
                 dep = np.asarray(depth[i]) if depth is not None else None
+                if verifier is not None:
+                    raw = checked(raw, det, verifier, dep, intr, camera_matrix(data, i))
+                    if not sizes:
+                        dep = None
                 for ci, c in enumerate(det.classes):
                     per_class_dets[c].append([
                         (s, b, log_width_ratio(Detection(c, b, s), dep, intr) if dep is not None and s >= thr else None)
@@ -279,8 +297,12 @@ class CachedDetections:
 
         self.bank, self.data = bank, data
         self.raws = {d.name: raw_detections(d, data) for d in bank.detectors if isinstance(d, TinyDetector)}
+        # the bank's depth check, as the pipeline's lifter applies it, where the set keeps depth and poses
+        self.verifier = getattr(bank, "verifier", None) if data.depth is not None and data.poses is not None else None
 
     def detect(self, i: int, names) -> list[Detection]:
+        from ..sim.camera import default_intrinsics
+
         h, w = self.data.images.shape[1:3]
         out: list[Detection] = []
         for n in names:
@@ -289,6 +311,9 @@ class CachedDetections:
                 out += det.to_detections([r for r in self.raws[n][i] if r[1] >= det.threshold], w, h)
             else:
                 out += det.detect(np.asarray(self.data.images[i]))
+        if self.verifier is not None and out:
+            k, cam, dep = default_intrinsics(w, h), camera_matrix(self.data, i), np.asarray(self.data.depth[i])
+            out = [d for d in out if self.verifier.accepts(d, dep, k, cam)]
         return out
 
 
@@ -353,8 +378,9 @@ def evaluate_route(bank, world_name: str = "indoor-controlled", step_m: float = 
         for i in range(max(1, int(d / step_m))):
             t = i * step_m / d
             base = Transform.from_xy_yaw(x0 + t * (x1 - x0), y0 + t * (y1 - y0), yaw)
-            res = ren.render(base @ camera_in_base())
-            dets = bank.detect(res.rgb, bank.names)
+            cam = base @ camera_in_base()
+            res = ren.render(cam)
+            dets = [d for d in bank.detect(res.rgb, bank.names) if bank.accepts(d, res.depth, ren.intrinsics, cam.matrix())]
             frames += 1
             for oid, box in res.boxes.items():
                 o = world.by_id[oid]

@@ -9,7 +9,8 @@ viewing direction by at least half the class's smallest footprint size, and put 
 under the top (or above the bottom when the box is cut at the image's top edge). The covariance is
 narrow across the line of sight and wide along it, and grows with range.
 
-With a ``size_evidence`` (the bank's, from its calibrations), each detection's box width at the
+With a ``verify`` (the bank's depth check, verify.py) the detections it rejects are dropped first. With a
+``size_evidence`` (the bank's, from its calibrations), each detection's box width at the
 object's depth is also checked against its class's width (``log_width_ratio``; calibrate.SizeModel):
 the detection's ``p_true`` and ``evidence`` carry that log-likelihood ratio too.
 """
@@ -24,17 +25,18 @@ import numpy as np
 
 from ..classes import BY_NAME, SUPPORTS
 from ..errors import PerceptionError
-from ..messages import Detection, Frame, Observation3D
+from ..messages import CameraIntrinsics, Detection, Frame, Observation3D
 from .calibrate import logit, sigmoid
 from .detector import BORDER_PX  # a box this close to the image edge is cut: its width says nothing
 
 
-def log_width_ratio(det: Detection, depth: np.ndarray, k) -> float | None:
+def log_width_ratio(det: Detection, depth: np.ndarray, k, median: float | None = None) -> float | None:
     """log(box width in metres at the object's depth / the class's nominal width), or None where it
     cannot be told: the box is cut by the left or right image border, or cut by the top or bottom one
     to less than half its width in height (a round object's widest part may be out of view), the class
     is unknown, or the middle half of the box has no depth. The object's depth is the median over the
-    middle half of the box (the object, not what is around or behind it)."""
+    middle half of the box (the object, not what is around or behind it); ``median`` is that median when
+    the caller has it already."""
     cls = BY_NAME.get(det.class_name)
     x0, y0, x1, y1 = det.box
     h, w = depth.shape
@@ -42,14 +44,16 @@ def log_width_ratio(det: Detection, depth: np.ndarray, k) -> float | None:
         return None
     if (y0 <= BORDER_PX or y1 >= h - BORDER_PX) and (y1 - y0) < 0.5 * (x1 - x0):
         return None
-    qx, qy = (x1 - x0) / 4, (y1 - y0) / 4
-    u0, u1 = int(x0 + qx), max(int(math.ceil(x1 - qx)), int(x0 + qx) + 1)
-    v0, v1 = int(y0 + qy), max(int(math.ceil(y1 - qy)), int(y0 + qy) + 1)
-    z = np.asarray(depth[max(v0, 0):min(v1, h), max(u0, 0):min(u1, w)], dtype=np.float64).ravel()
-    z = z[z > 0]
-    if not len(z):
-        return None
-    width_m = (x1 - x0) * float(np.median(z)) / k.fx
+    if median is None:
+        qx, qy = (x1 - x0) / 4, (y1 - y0) / 4
+        u0, u1 = int(x0 + qx), max(int(math.ceil(x1 - qx)), int(x0 + qx) + 1)
+        v0, v1 = int(y0 + qy), max(int(math.ceil(y1 - qy)), int(y0 + qy) + 1)
+        z = np.asarray(depth[max(v0, 0):min(v1, h), max(u0, 0):min(u1, w)], dtype=np.float64).ravel()
+        z = z[z > 0]
+        if not len(z):
+            return None
+        median = float(np.median(z))
+    width_m = (x1 - x0) * median / k.fx
     return math.log(max(width_m, 1e-3) / min(cls.size[0], cls.size[1]))
 
 
@@ -96,12 +100,14 @@ class LiftParams:
 
 class Lifter:
     def __init__(self, max_range: float = 4.5, params: LiftParams = LiftParams(),
-                 size_evidence: Callable[[Detection, float], float] | None = None) -> None:
+                 size_evidence: Callable[[Detection, float], float] | None = None,
+                 verify: Callable[[Detection, np.ndarray, CameraIntrinsics, np.ndarray], bool] | None = None) -> None:
         if max_range <= 0:
             raise PerceptionError(f"Lifter: max_range must be positive, got {max_range}")
         self.max_range = float(max_range)
         self.params = params
         self.size_evidence = size_evidence  # (detection, log width ratio) -> log-likelihood ratio
+        self.verify = verify  # (detection, depth, intrinsics, map <- camera) -> kept (the bank's depth check)
 
     def lift(self, frame: Frame, detections: Sequence[Detection]) -> list[Observation3D]:
         """Observations for the detections that have enough depth inside ``max_range`` (others dropped)."""
@@ -118,6 +124,8 @@ class Lifter:
         floor_z = float(frame.base_pose.translation[2])
         out = []
         for det in detections:
+            if self.verify is not None and not self.verify(det, depth, k, rot):
+                continue
             if self.size_evidence is not None and det.p_true is not None:
                 det = self._with_size(det, depth, k)
             obs = self._lift_one(det, depth, k, rot, cam, floor_z, frame.stamp_ns)

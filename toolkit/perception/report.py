@@ -52,7 +52,8 @@ def evaluate_outside(bank, data, *, quiet: bool = False) -> dict:
     """The out-of-generator set (outside.py): per-class AP50, recall and precision at the operating
     point, what the false positives lie on, false positives per frame of the whole bank, and which
     classes with at least TARGET_MIN_COUNT objects miss the recall / precision targets."""
-    two_d = evaluate_2d(bank, data, quiet=quiet, sizes=False)  # calibrations come from the calibration set
+    # calibrations come from the calibration set; the depth check is the bank's, as the pipeline applies it
+    two_d = evaluate_2d(bank, data, quiet=quiet, sizes=False, verifier=bank.verifier)
     per_class = _per_class(two_d)
     failing = sorted(c for c, v in per_class.items() if v["count"] >= TARGET_MIN_COUNT and (
         (v["recall"] or 0) < TARGET_RECALL or (v["precision"] or 0) < TARGET_PRECISION))
@@ -67,7 +68,19 @@ def evaluate_outside(bank, data, *, quiet: bool = False) -> dict:
         "multi_class": _multi_class(two_d),
         "targets": {"recall": TARGET_RECALL, "precision": TARGET_PRECISION, "min_count": TARGET_MIN_COUNT,
                     "failing": failing},
+        "depth_check": bank.verifier is not None,
+        "without_depth_check": _unchecked(bank, data, quiet) if bank.verifier is not None else None,
     }
+
+
+def _unchecked(bank, data, quiet: bool) -> dict:
+    """The same set's bank-wide figures with the detectors alone (no depth check), for comparison."""
+    two_d = evaluate_2d(bank, data, quiet=quiet, sizes=False)
+    scored = [v for v in _per_class(two_d).values() if v["count"] >= TARGET_MIN_COUNT]
+    return {"mean_ap50": _num(sum(v["ap50"] or 0 for v in scored) / len(scored)) if scored else None,
+            "mean_precision": _num(sum(v["precision"] or 0 for v in scored) / len(scored)) if scored else None,
+            "mean_recall": _num(sum(v["recall"] or 0 for v in scored) / len(scored)) if scored else None,
+            "false_positives_per_frame": _num(_bank_false_positives(two_d, len(data)))}
 
 
 # Operating thresholds tried on the calibration set, and the recall a higher threshold may give up
@@ -145,7 +158,7 @@ def _set_info(data) -> dict:
 def evaluate_bank(bank, data, *, quiet: bool = False, route: bool = True, outside=None) -> dict:
     """The generated held-out set ``data`` (AP50, recall, precision, 3D), the out-of-generator set
     ``outside`` when given, and the indoor route, at the bank's operating points."""
-    two_d = evaluate_2d(bank, data, quiet=quiet, sizes=False)  # calibrations come from the calibration set
+    two_d = evaluate_2d(bank, data, quiet=quiet, sizes=False, verifier=bank.verifier)  # calibrations: the calibration set
     per_class = _per_class(two_d)
     scored = [v["ap50"] for v in per_class.values() if v["ap50"] is not None]
     general = _multi_class(two_d)
@@ -160,6 +173,8 @@ def evaluate_bank(bank, data, *, quiet: bool = False, route: bool = True, outsid
         "min_ap50": _num(min(scored)) if scored else None,
         "false_positives_per_frame": _num(_bank_false_positives(two_d, len(data))),
         "multi_class": general,
+        "depth_check": bank.verifier is not None,
+        "without_depth_check": _unchecked(bank, data, quiet) if bank.verifier is not None else None,
         "centroid_error_truth_boxes": evaluate_3d(data, lifter),
         "centroid_error_detected": evaluate_3d_detected(bank, data, lifter, cached=cached),
         "inside_containers": inside_recall(bank, data, cached=cached),
@@ -184,6 +199,41 @@ def _class_lines(classes: dict, fp: bool) -> list[str]:
     return lines
 
 
+def _check_line(r: dict) -> str:
+    """Whether the figures above are with the bank's depth check, and the same set without it."""
+    u = r.get("without_depth_check")
+    if not r.get("depth_check") or not u:
+        return "no depth check in this bank: the figures are the detectors' alone"
+    return (f"with the bank's depth check (as the pipeline); the detectors alone: mean AP50 {u['mean_ap50'] or 0:.3f}, "
+            f"mean recall {u['mean_recall'] or 0:.3f}, mean precision {u['mean_precision'] or 0:.3f}, "
+            f"{u['false_positives_per_frame']:.2f} false positives per frame")
+
+
+def fit_depth_check(bank, fit_sets, recall_data, *, keep: float, quiet: bool = False) -> dict:
+    """Fit the bank's depth check (verify.fit) on the detections at the operating thresholds in
+    ``fit_sets`` (the calibration sets: never trained or selected on), set it on the bank, and measure
+    each calibration's recall (the map's detection probability) with it on ``recall_data``; returns what
+    was fitted, as JSON."""
+    from . import verify
+
+    records = [r for d in fit_sets for r in verify.collect(bank, d)]
+    bank.verifier = ver = verify.fit(records, keep)
+    two_d = evaluate_2d(bank, recall_data, quiet=quiet, sizes=False, verifier=ver)
+    for n, d in two_d.items():
+        det = bank.get(n)
+        det.calibration = {c: replace(v, recall=d[c].calibration.recall) if c in d else v
+                           for c, v in det.calibration.items()}
+    per_class = {}
+    for c in sorted(ver.threshold):
+        mine = [(f, t, m) for cc, f, t, m in records if cc == c]
+        kept = [ver.p_real(c, f) >= ver.threshold[c] for f, _, _ in mine]
+        per_class[c] = {"threshold": round(ver.threshold[c], 4), "detections": len(mine),
+                        "matched": sum(m for _, _, m in mine), "matched_kept": sum(k and m for k, (_, _, m) in zip(kept, mine)),
+                        "false": sum(not t for _, t, _ in mine), "false_kept": sum(k and not t for k, (_, t, _) in zip(kept, mine))}
+    return {"data": [_set_info(d) for d in fit_sets], "recall_data": _set_info(recall_data), "keep": keep,
+            "detections": len(records), "classes": per_class}
+
+
 def format_table(r: dict) -> str:
     lines = [f"held-out set {r['data']['name']} ({r['data']['version']}, {r['data']['images']} images); "
              f"objects with >= {r['data']['min_visible_pixels']} visible pixels; recall and precision at each "
@@ -191,6 +241,7 @@ def format_table(r: dict) -> str:
     lines += _class_lines(r["classes"], fp=False)
     lines.append(f"{'mean':14s} {'':13s} {r['mean_ap50'] or 0:6.3f}   (min {r['min_ap50'] or 0:.3f}); "
                  f"whole bank {r['false_positives_per_frame']:.2f} false positives per frame")
+    lines.append(_check_line(r))
     for name, d in r["multi_class"].items():
         aps = [v["ap50"] for v in d.values() if v["ap50"] is not None]
         lines.append(f"multi-class detector {name!r}: mean AP50 {sum(aps) / max(1, len(aps)):.3f} over {len(aps)} classes")
@@ -222,6 +273,7 @@ def format_table(r: dict) -> str:
                      f"{o['mean_precision'] or 0:.3f}; whole bank {o['false_positives_per_frame']:.2f} false positives per frame")
         lines.append(f"below recall {t['recall']} or precision {t['precision']}: "
                      + (", ".join(t["failing"]) if t["failing"] else "none"))
+        lines.append(_check_line(o))
         for name, d in (o.get("multi_class") or {}).items():
             n = max(1, len(d))
             lines.append(f"multi-class detector {name!r} here: mean AP50 {sum(v['ap50'] or 0 for v in d.values()) / n:.3f}, "

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Callable, Iterable, Mapping, Protocol, Sequenc
 
 import numpy as np
 
-from ..messages import Annotation, Behavior, Detection, Frame, Observation3D, WorldHypothesis
+from ..messages import Annotation, Behavior, CameraIntrinsics, Detection, Frame, Observation3D, WorldHypothesis
 from ..transforms import Transform
 
 if TYPE_CHECKING:
@@ -73,6 +73,9 @@ class DetectorBank(Protocol):
     def detect(self, rgb: np.ndarray, names: Sequence[str]) -> list[Detection]: ...
 
     def size_evidence(self, det: Detection, log_ratio: float) -> float: ...  # 0.0 without a calibration
+
+    # the depth check (camera: 4x4 map <- optical frame): False drops the detection before the map; True without one
+    def accepts(self, det: Detection, depth: np.ndarray, k: CameraIntrinsics, camera: np.ndarray) -> bool: ...
 
     # per class the named detectors cover, P(they find a visible object of it); classes without a measure left out
     def detection_probability(self, names: Sequence[str]) -> dict[str, float]: ...
