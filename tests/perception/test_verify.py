@@ -120,13 +120,28 @@ def test_the_lifter_drops_what_the_check_rejects():
     det = Detection("ball", box, 0.6, "ball")
     seen = []
 
-    def verify(d, dep, k, camera):
-        seen.append((d, dep.shape, np.allclose(camera, _camera())))
-        return False
+    def verify(dets, dep, k, camera):
+        seen.append((list(dets), dep.shape, np.allclose(camera, _camera())))
+        return []
 
     assert Lifter(verify=verify).lift(frame, [det]) == []
-    assert seen == [(det, depth.shape, True)]
-    assert len(Lifter(verify=lambda *a: True).lift(frame, [det])) == 1
+    assert seen == [([det], depth.shape, True)]
+    assert len(Lifter(verify=lambda dets, *a: list(dets)).lift(frame, [det])) == 1
+
+
+def test_an_object_inside_a_kept_container_passes_unchecked():
+    ver = V.fit(_records(np.random.default_rng(4)), keep=0.9)
+    ver = V.Verifier(ver.mean, ver.scale, ver.weights, {**ver.class_weights, "box": ver.class_weights["ball"]},
+                     {**ver.bias, "box": ver.bias["ball"]}, {"ball": 1.0, "box": 0.0, "can": 1.0})  # balls never pass
+    depth = np.full((K.height, K.width), 2.0, np.float32)
+    ball = Detection("ball", (150.0, 110.0, 170.0, 130.0), 0.6, "ball")
+    far_ball = Detection("ball", (20.0, 20.0, 40.0, 40.0), 0.6, "ball")
+    box = Detection("box", (120.0, 90.0, 200.0, 160.0), 0.6, "box")
+    assert ver.kept([ball, far_ball], depth, K, _camera()) == []
+    assert ver.kept([ball, far_ball, box], depth, K, _camera()) == [ball, box]  # the box shelters the ball only
+    assert ver.kept([ball], depth, K, _camera(), around=[box.box]) == [ball]  # a box another detector found
+    shut = V.Verifier(ver.mean, ver.scale, ver.weights, ver.class_weights, ver.bias, {"ball": 1.0, "box": 1.0})
+    assert shut.kept([ball, box], depth, K, _camera()) == []  # a container the check rejects shelters nothing
 
 
 def test_fit_verifier_cli_writes_the_check_the_bank_loads_and_eval_reports_it(tmp_path, capsys):

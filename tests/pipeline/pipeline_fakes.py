@@ -66,8 +66,8 @@ class FakeBank:
     def size_evidence(self, det, log_ratio):
         return 0.0
 
-    def accepts(self, det, depth, k, camera):
-        return True
+    def checked(self, detections, depth, k, camera):
+        return list(detections)
 
     def detection_probability(self, names):
         return {n: 0.7 for n in names}

@@ -115,10 +115,10 @@ def test_the_default_lifter_asks_the_banks_depth_check():
     from toolkit.perception.lift import Lifter
 
     class Checking(FakeBank):
-        def accepts(self, det, depth, k, camera):
-            return False
+        def checked(self, detections, depth, k, camera):
+            return []
 
     bank = Checking()
     p = Pipeline(RunConfig(mode="ap", particles=2), (-2.0, -2.0, 10.0, 10.0), grounder=FakeGrounder(), bank=bank,
                  semantic_map=FakeMap())
-    assert isinstance(p.lifter, Lifter) and p.lifter.verify == bank.accepts
+    assert isinstance(p.lifter, Lifter) and p.lifter.verify == bank.checked

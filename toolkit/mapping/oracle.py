@@ -82,8 +82,8 @@ class TruthBank:
     def size_evidence(self, det: Detection, log_ratio: float) -> float:
         return 0.0  # oracle boxes carry no calibration
 
-    def accepts(self, det: Detection, depth: np.ndarray, k, camera: np.ndarray) -> bool:
-        return True  # the truth needs no depth check
+    def checked(self, detections: Sequence[Detection], depth: np.ndarray, k, camera: np.ndarray) -> list[Detection]:
+        return list(detections)  # the truth needs no depth check
 
     def detection_probability(self, names: Sequence[str]) -> dict[str, float]:
         """None measured: the truth finds every object it shows, so the map keeps its own detection probability."""

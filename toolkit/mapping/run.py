@@ -69,7 +69,7 @@ def evaluate_dataset(path, *, mode="ap", instructions=None, particles=10, seed=0
     cfg = MapConfig(particles=particles, sensing_range=world.sensing_range, bounds=tuple(world.bounds))
     smap = SemanticMap(cfg, np.random.default_rng(seed))
     pipe = Pipeline(config, world.bounds, grounder=Grounder.load(), bank=bank,
-                    lifter=Lifter(max_range=world.sensing_range, size_evidence=bank.size_evidence, verify=bank.accepts),
+                    lifter=Lifter(max_range=world.sensing_range, size_evidence=bank.size_evidence, verify=bank.checked),
                     semantic_map=smap, policy=NullPolicy())
     schedule = [(int(stamp), text, _target_for(world, text)) for stamp, text in schedule_text]
     n = len(ds) if max_frames is None else min(len(ds), max_frames)

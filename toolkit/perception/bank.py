@@ -161,10 +161,10 @@ class DetectorBank:
         cal = getattr(d, "calibration", {}).get(det.class_name) if d is not None else None
         return cal.size_evidence(log_ratio) if cal is not None else 0.0
 
-    def accepts(self, det: Detection, depth: np.ndarray, k, camera: np.ndarray) -> bool:
-        """Whether the depth check keeps ``det`` (``camera``: the 4x4 map <- optical-frame matrix); always
-        without a verifier."""
-        return self.verifier is None or self.verifier.accepts(det, depth, k, camera)
+    def checked(self, detections: Sequence[Detection], depth: np.ndarray, k, camera: np.ndarray) -> list[Detection]:
+        """The detections of one frame the depth check keeps (``camera``: the 4x4 map <- optical-frame
+        matrix; verify.Verifier.kept); all of them without a verifier."""
+        return list(detections) if self.verifier is None else self.verifier.kept(detections, depth, k, camera)
 
     def detection_probability(self, names: Sequence[str]) -> dict[str, float]:
         """Per class the named detectors cover, how likely at least one of them finds a visible object of it:

@@ -247,7 +247,7 @@ def _detect(args) -> int:
     if frame is not None:
         from .lift import Lifter
 
-        obs = Lifter(size_evidence=bank.size_evidence, verify=bank.accepts).lift(frame, dets)
+        obs = Lifter(size_evidence=bank.size_evidence, verify=bank.checked).lift(frame, dets)
     if args.json:
         print(json.dumps({
             "detectors": names, "uncovered": uncovered,

@@ -174,9 +174,34 @@ def camera_matrix(data, i: int) -> np.ndarray:
     return Transform.from_pose7(data.poses[i, 0]).matrix()
 
 
-def checked(raw: list, det, verifier, depth: np.ndarray, k, camera: np.ndarray) -> list:
-    """The raw outputs ``(class index, score, box)`` of ``det`` that ``verifier``'s depth check keeps."""
-    return [(j, s, b) for j, s, b in raw if verifier.accepts(Detection(det.classes[j], b, s, det.name), depth, k, camera)]
+def checked(raw: list, det, verifier, depth: np.ndarray, k, camera: np.ndarray, around=()) -> list:
+    """The raw outputs ``(class index, score, box)`` of ``det`` that ``verifier``'s depth check keeps, with
+    ``around`` the containers the rest of the bank keeps in the image (verify.Verifier.kept)."""
+    dets = [Detection(det.classes[j], b, s, det.name) for j, s, b in raw]
+    keep = {id(d) for d in verifier.kept(dets, depth, k, camera, around)}
+    return [r for r, d in zip(raw, dets) if id(d) in keep]
+
+
+def containers_found(bank, data, verifier) -> list[list[tuple]]:
+    """Per image, the boxes of the containers (verify: CONTAINERS) the bank's tiny detectors find at their
+    operating thresholds and the check keeps: the context an object seen inside one is checked in."""
+    from ..classes import CONTAINERS
+    from ..sim.camera import default_intrinsics
+    from .detector import TinyDetector
+
+    k = default_intrinsics(data.images.shape[2], data.images.shape[1])
+    per = [d for d in bank.detectors if isinstance(d, TinyDetector) and CONTAINERS & set(d.classes)]
+    raws = {d.name: raw_detections(d, data) for d in per}
+    out: list[list[tuple]] = []
+    for i in range(len(data)):
+        boxes: list[tuple] = []
+        for d in per:
+            dets = [Detection(d.classes[j], b, s, d.name) for j, s, b in raws[d.name][i]
+                    if s >= d.threshold and d.classes[j] in CONTAINERS]
+            if dets:
+                boxes += [x.box for x in verifier.kept(dets, np.asarray(data.depth[i]), k, camera_matrix(data, i))]
+        out.append(boxes)
+    return out
 
 
 def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool = False,
@@ -196,6 +221,7 @@ def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool =
         raise PerceptionError(f"{data.path}: the depth check needs a set with depth and camera poses")
     depth = data.depth if sizes or verifier is not None else None  # with depth, the calibration learns the classes' widths too
     intr = default_intrinsics(data.images.shape[2], data.images.shape[1]) if depth is not None else None
+    around = containers_found(bank, data, verifier) if verifier is not None else None
     out: dict = {}
     with progress_bar("evaluate", len(names) * len(data), quiet=quiet, unit="img") as advance:
         for name in names:
@@ -211,7 +237,7 @@ def evaluate_2d(bank, data, *, detectors: list[str] | None = None, quiet: bool =
                 others.append([(CLASS_NAMES[int(lab["cls"][r])], tuple(lab["box"][r])) for r in rows])
                 dep = np.asarray(depth[i]) if depth is not None else None
                 if verifier is not None:
-                    raw = checked(raw, det, verifier, dep, intr, camera_matrix(data, i))
+                    raw = checked(raw, det, verifier, dep, intr, camera_matrix(data, i), around[i] if around else ())
                     if not sizes:
                         dep = None
                 for ci, c in enumerate(det.classes):
@@ -299,6 +325,7 @@ class CachedDetections:
         self.raws = {d.name: raw_detections(d, data) for d in bank.detectors if isinstance(d, TinyDetector)}
         # the bank's depth check, as the pipeline's lifter applies it, where the set keeps depth and poses
         self.verifier = getattr(bank, "verifier", None) if data.depth is not None and data.poses is not None else None
+        self.around = containers_found(bank, data, self.verifier) if self.verifier is not None else None
 
     def detect(self, i: int, names) -> list[Detection]:
         from ..sim.camera import default_intrinsics
@@ -313,7 +340,7 @@ class CachedDetections:
                 out += det.detect(np.asarray(self.data.images[i]))
         if self.verifier is not None and out:
             k, cam, dep = default_intrinsics(w, h), camera_matrix(self.data, i), np.asarray(self.data.depth[i])
-            out = [d for d in out if self.verifier.accepts(d, dep, k, cam)]
+            out = self.verifier.kept(out, dep, k, cam, self.around[i] if self.around else ())
         return out
 
 
@@ -380,7 +407,7 @@ def evaluate_route(bank, world_name: str = "indoor-controlled", step_m: float = 
             base = Transform.from_xy_yaw(x0 + t * (x1 - x0), y0 + t * (y1 - y0), yaw)
             cam = base @ camera_in_base()
             res = ren.render(cam)
-            dets = [d for d in bank.detect(res.rgb, bank.names) if bank.accepts(d, res.depth, ren.intrinsics, cam.matrix())]
+            dets = bank.checked(bank.detect(res.rgb, bank.names), res.depth, ren.intrinsics, cam.matrix())
             frames += 1
             for oid, box in res.boxes.items():
                 o = world.by_id[oid]

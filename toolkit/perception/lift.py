@@ -101,13 +101,14 @@ class LiftParams:
 class Lifter:
     def __init__(self, max_range: float = 4.5, params: LiftParams = LiftParams(),
                  size_evidence: Callable[[Detection, float], float] | None = None,
-                 verify: Callable[[Detection, np.ndarray, CameraIntrinsics, np.ndarray], bool] | None = None) -> None:
+                 verify: Callable[[Sequence[Detection], np.ndarray, CameraIntrinsics, np.ndarray], list[Detection]]
+                 | None = None) -> None:
         if max_range <= 0:
             raise PerceptionError(f"Lifter: max_range must be positive, got {max_range}")
         self.max_range = float(max_range)
         self.params = params
         self.size_evidence = size_evidence  # (detection, log width ratio) -> log-likelihood ratio
-        self.verify = verify  # (detection, depth, intrinsics, map <- camera) -> kept (the bank's depth check)
+        self.verify = verify  # (detections, depth, intrinsics, map <- camera) -> those kept (the bank's depth check)
 
     def lift(self, frame: Frame, detections: Sequence[Detection]) -> list[Observation3D]:
         """Observations for the detections that have enough depth inside ``max_range`` (others dropped)."""
@@ -123,9 +124,9 @@ class Lifter:
         cam = np.asarray(frame.camera_pose.translation, float)
         floor_z = float(frame.base_pose.translation[2])
         out = []
+        if self.verify is not None:
+            detections = self.verify(detections, depth, k, rot)
         for det in detections:
-            if self.verify is not None and not self.verify(det, depth, k, rot):
-                continue
             if self.size_evidence is not None and det.p_true is not None:
                 det = self._with_size(det, depth, k)
             obs = self._lift_one(det, depth, k, rot, cam, floor_z, frame.stamp_ns)

@@ -25,10 +25,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
-from ..classes import BY_NAME
+from ..classes import BY_NAME, CONTAINERS
 from ..errors import PerceptionError
 from ..messages import Detection
 from .calibrate import logit
@@ -77,6 +78,13 @@ def features(det: Detection, depth: np.ndarray, k, camera: np.ndarray) -> np.nda
                      (q90 - q10) / max(z, 0.3), float(centre[2]), z])
 
 
+def inside_any(box, containers) -> bool:
+    """Whether ``box``'s centre lies inside one of the ``containers``' boxes and it is the smaller."""
+    x0, y0, x1, y1 = box
+    u, v, area = (x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) * (y1 - y0)
+    return any(c[0] <= u <= c[2] and c[1] <= v <= c[3] and area < (c[2] - c[0]) * (c[3] - c[1]) for c in containers)
+
+
 def quantiles(a: np.ndarray, qs: tuple[float, ...]) -> tuple[float, ...]:
     """``np.percentile(a, 100 * q)`` for each q (linear interpolation), from one partial sort: several
     times faster on the few thousand pixels of a box than numpy's own calls."""
@@ -116,6 +124,18 @@ class Verifier:
             return True
         f = features(det, depth, k, camera)
         return f is None or self.p_real(det.class_name, f) >= thr
+
+    def kept(self, detections: Sequence[Detection], depth: np.ndarray, k, camera: np.ndarray,
+             around: Sequence[tuple] = ()) -> list[Detection]:
+        """The detections of one frame that pass, in their order. Containers (open boxes, buckets) are
+        checked first; an object whose box's centre lies inside a kept container's box (or one of
+        ``around``: containers found in the frame by detectors not among these) passes unchecked: seen
+        into a box, what surrounds it is the box's inside, not a background behind it, and the features
+        say nothing there (docs/perception.md, "The sixth round")."""
+        ok = [det.class_name in CONTAINERS and self.accepts(det, depth, k, camera) for det in detections]
+        around = list(around) + [d.box for d, o in zip(detections, ok) if o]
+        return [d for d, o in zip(detections, ok)
+                if o or (d.class_name not in CONTAINERS and (inside_any(d.box, around) or self.accepts(d, depth, k, camera)))]
 
     def to_json(self) -> dict:
         r = lambda a: [round(float(x), 6) for x in a]  # noqa: E731

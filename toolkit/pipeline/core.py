@@ -105,7 +105,7 @@ class Pipeline:
         if lifter is None:
             from ..perception.lift import Lifter as DepthLifter
 
-            lifter = DepthLifter(max_range=self.sensing_range, size_evidence=bank.size_evidence, verify=bank.accepts)
+            lifter = DepthLifter(max_range=self.sensing_range, size_evidence=bank.size_evidence, verify=bank.checked)
         if semantic_map is None:
             from ..mapping.config import MapConfig
             from ..mapping.semantic_map import SemanticMap

@@ -74,8 +74,9 @@ class DetectorBank(Protocol):
 
     def size_evidence(self, det: Detection, log_ratio: float) -> float: ...  # 0.0 without a calibration
 
-    # the depth check (camera: 4x4 map <- optical frame): False drops the detection before the map; True without one
-    def accepts(self, det: Detection, depth: np.ndarray, k: CameraIntrinsics, camera: np.ndarray) -> bool: ...
+    # the detections of one frame the depth check keeps (camera: 4x4 map <- optical frame); all without one
+    def checked(self, detections: Sequence[Detection], depth: np.ndarray, k: CameraIntrinsics,
+                camera: np.ndarray) -> list[Detection]: ...
 
     # per class the named detectors cover, P(they find a visible object of it); classes without a measure left out
     def detection_probability(self, names: Sequence[str]) -> dict[str, float]: ...
