@@ -17,8 +17,10 @@ sit. ``features`` measures that for one detection:
 weights shared by all classes plus a per-class correction and bias, fitted (``fit``) on the calibration
 sets' detections at the operating point: scenes no detector was trained or selected on. Each class's
 threshold keeps a share of its real detections there (``KEEP``). The bank keeps it (``verifier:`` in
-bank.yaml); the pipeline's lifter drops what it rejects before the map sees it, and ``aptk perception
-eval`` scores the bank with it, as the closed loop meets the detections.
+bank.yaml); the pipeline's lifter drops what it rejects before the map sees it (``Verifier.kept``: an
+object seen inside a container the check keeps is not checked, its surroundings being the container's
+inside), and ``aptk perception eval`` scores the bank with it, as the closed loop meets the detections.
+The shipped bank has none: docs/perception.md, "The sixth round", says why.
 """
 
 from __future__ import annotations
