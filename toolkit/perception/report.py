@@ -116,9 +116,10 @@ def fit_operating_points(bank, data, *, calib_data=None, quiet: bool = False, ca
     its own: raised on this rule, 0.30 -> 0.35, it cost the closed loop), then, with ``calibrations``,
     every tiny detector's score calibration (with its size model) at that threshold, fitted on
     ``calib_data`` (data.CALIB_DEFAULT: default-look scenes, also never trained or selected on; default
-    ``data``). With ``recall_keep`` every tiny detector's threshold, the general one's too, is the highest
-    keeping that share of its recall at the lowest (pick_threshold's ``keep``). Both are set on the bank's
-    detectors (``bank.save()`` writes them); returns them as JSON, {"data", "rule", "calibration_data",
+    ``data``), on the detections the bank's depth check keeps where it has one. With ``recall_keep``
+    every tiny detector's threshold, the general one's too, is the highest keeping that share of its recall
+    at the lowest (pick_threshold's ``keep``). Both are set on the bank's detectors (``bank.save()`` writes
+    them); returns them as JSON, {"data", "rule", "calibration_data",
     "thresholds", "detectors": {name: {class: calibration}}} ("detectors" empty and no "calibration_data"
     without ``calibrations``: the bank keeps the ones it has, with their ``recall`` re-measured on ``calib_data``
     at the new thresholds, "recall_data")."""
@@ -136,7 +137,7 @@ def fit_operating_points(bank, data, *, calib_data=None, quiet: bool = False, ca
     out: dict = {"data": _set_info(data), "rule": {"recall_give": RECALL_GIVE} if recall_keep is None else
                  {"recall_keep": recall_keep}, "thresholds": thresholds, "detectors": {}}
     cdata = data if calib_data is None else calib_data
-    two_d = evaluate_2d(bank, cdata, quiet=quiet, sizes=calibrations)
+    two_d = evaluate_2d(bank, cdata, quiet=quiet, sizes=calibrations, verifier=bank.verifier)  # as the map meets them
     if calibrations:
         cals = {n: {c: s.calibration.to_json() for c, s in d.items()} for n, d in two_d.items()}
         for n, d in cals.items():
