@@ -324,7 +324,7 @@ class CachedDetections:
         self.bank, self.data = bank, data
         self.raws = {d.name: raw_detections(d, data) for d in bank.detectors if isinstance(d, TinyDetector)}
         # the bank's depth check, as the pipeline's lifter applies it, where the set keeps depth and poses
-        self.verifier = getattr(bank, "verifier", None) if data.depth is not None and data.poses is not None else None
+        self.verifier = bank.verifier if data.depth is not None and data.poses is not None else None
         self.around = containers_found(bank, data, self.verifier) if self.verifier is not None else None
 
     def detect(self, i: int, names) -> list[Detection]:
