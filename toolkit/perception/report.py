@@ -144,12 +144,17 @@ def fit_operating_points(bank, data, *, calib_data=None, quiet: bool = False, ca
             bank.get(n).calibration = {c: Calibration.from_json(v, f"calibration of {n}/{c}") for c, v in d.items()}
         out |= {"calibration_data": _set_info(cdata), "detectors": cals}
     else:  # the score calibrations stay; each one's recall (the map's detection probability) is re-measured
-        for n, d in two_d.items():
-            det = bank.get(n)
-            det.calibration = {c: replace(v, recall=d[c].calibration.recall) if c in d else v
-                               for c, v in det.calibration.items()}
+        _set_recalls(bank, two_d)
     out["recall_data"] = _set_info(cdata)
     return out
+
+
+def _set_recalls(bank, two_d: dict) -> None:
+    """Keep each detector's score calibrations, with the recall ``evaluate_2d`` measured for each class."""
+    for n, d in two_d.items():
+        det = bank.get(n)
+        det.calibration = {c: replace(v, recall=d[c].calibration.recall) if c in d else v
+                           for c, v in det.calibration.items()}
 
 
 def _set_info(data) -> dict:
@@ -219,11 +224,7 @@ def fit_depth_check(bank, fit_sets, recall_data, *, keep: float, quiet: bool = F
 
     records = [r for d in fit_sets for r in verify.collect(bank, d)]
     bank.verifier = ver = verify.fit(records, keep)
-    two_d = evaluate_2d(bank, recall_data, quiet=quiet, sizes=False, verifier=ver)
-    for n, d in two_d.items():
-        det = bank.get(n)
-        det.calibration = {c: replace(v, recall=d[c].calibration.recall) if c in d else v
-                           for c, v in det.calibration.items()}
+    _set_recalls(bank, evaluate_2d(bank, recall_data, quiet=quiet, sizes=False, verifier=ver))
     per_class = {}
     for c in sorted(ver.threshold):
         mine = [(f, t, m) for cc, f, t, m in records if cc == c]
