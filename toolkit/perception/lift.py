@@ -30,6 +30,18 @@ from .calibrate import logit, sigmoid
 from .detector import BORDER_PX  # a box this close to the image edge is cut: its width says nothing
 
 
+def middle_depths(box, depth: np.ndarray) -> np.ndarray:
+    """The depths (float64, metres, returns only) in the middle half of ``box``: the object, not what is
+    around or behind it."""
+    x0, y0, x1, y1 = box
+    h, w = depth.shape
+    qx, qy = (x1 - x0) / 4, (y1 - y0) / 4
+    u0, u1 = int(x0 + qx), max(int(math.ceil(x1 - qx)), int(x0 + qx) + 1)
+    v0, v1 = int(y0 + qy), max(int(math.ceil(y1 - qy)), int(y0 + qy) + 1)
+    z = np.asarray(depth[max(v0, 0):min(v1, h), max(u0, 0):min(u1, w)], dtype=np.float64).ravel()
+    return z[z > 0]
+
+
 def log_width_ratio(det: Detection, depth: np.ndarray, k, median: float | None = None) -> float | None:
     """log(box width in metres at the object's depth / the class's nominal width), or None where it
     cannot be told: the box is cut by the left or right image border, or cut by the top or bottom one
@@ -45,11 +57,7 @@ def log_width_ratio(det: Detection, depth: np.ndarray, k, median: float | None =
     if (y0 <= BORDER_PX or y1 >= h - BORDER_PX) and (y1 - y0) < 0.5 * (x1 - x0):
         return None
     if median is None:
-        qx, qy = (x1 - x0) / 4, (y1 - y0) / 4
-        u0, u1 = int(x0 + qx), max(int(math.ceil(x1 - qx)), int(x0 + qx) + 1)
-        v0, v1 = int(y0 + qy), max(int(math.ceil(y1 - qy)), int(y0 + qy) + 1)
-        z = np.asarray(depth[max(v0, 0):min(v1, h), max(u0, 0):min(u1, w)], dtype=np.float64).ravel()
-        z = z[z > 0]
+        z = middle_depths(det.box, depth)
         if not len(z):
             return None
         median = float(np.median(z))

@@ -47,7 +47,7 @@ REAL_IOU = 0.3  # a detection overlapping an object of its class this much is re
 def features(det: Detection, depth: np.ndarray, k, camera: np.ndarray) -> np.ndarray | None:
     """The FEATURES of ``det`` (float64), or None where the middle half of its box has no depth (nothing
     to check: the detection is kept). ``camera``: the 4x4 map <- optical-frame matrix."""
-    from .lift import log_width_ratio
+    from .lift import log_width_ratio, middle_depths
 
     cls = BY_NAME.get(det.class_name)
     if cls is None:
@@ -57,9 +57,7 @@ def features(det: Detection, depth: np.ndarray, k, camera: np.ndarray) -> np.nda
     bw, bh = x1 - x0, y1 - y0
     if bw <= 0 or bh <= 0:
         return None
-    qx, qy = bw / 4, bh / 4
-    mid = depth[int(max(y0 + qy, 0)):int(min(math.ceil(y1 - qy), h)), int(max(x0 + qx, 0)):int(min(math.ceil(x1 - qx), w))]
-    mid = mid[mid > 0].astype(np.float64)  # float64 as log_width_ratio reads it: the same median
+    mid = middle_depths(det.box, depth)  # as log_width_ratio reads them: the same median
     if not len(mid):
         return None
     q10, z, q90 = quantiles(mid, (0.1, 0.5, 0.9))
